@@ -1,0 +1,430 @@
+"""Assembly of the vertical vehicle model: M, C, K, input matrices and state space.
+
+This module is the single source of the physics (DESIGN.md §2.3–2.4). Every consumer — the
+frequency-domain and covariance analyses, the FMU slave and the host — uses these matrices.
+
+Generalised coordinates (``n`` bending modes)::
+
+    y = [z_b, θ_b, q_1 … q_n, z_t1, θ_t1, z_t2, θ_t2]
+
+Equation of motion (the paper's eq. (17), signs of DESIGN.md §2.1)::
+
+    M ÿ + C ẏ + K y = D_w z_w + D_dw ż_w + D_F F
+
+where z_w = [z_w1 … z_w4] is the track irregularity under the wheelsets (leading first) and
+F = [F_1, F_2] are actuator forces in parallel with the secondary suspensions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .beam import mode_shapes
+from .parameters import VehicleParameters
+
+__all__ = ["Mode", "StateSpace", "VerticalVehicle"]
+
+N_WHEELSETS = 4
+N_ACTUATORS = 2
+INPUT_NAMES = (
+    *(f"z_w{j}" for j in range(1, 5)),
+    *(f"dz_w{j}" for j in range(1, 5)),
+    "F_1",
+    "F_2",
+)
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Continuous-time linear system ẋ = A x + B u, y = C x + D u.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        System matrices. States are ``[y, ẏ]`` (see :attr:`state_names`), inputs
+        ``[z_w1..z_w4 (m), ż_w1..ż_w4 (m/s), F_1, F_2 (N)]``.
+    state_names, input_names, output_names : tuple of str
+        Labels of the states, inputs and outputs.
+    """
+
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    C: NDArray[np.float64]
+    D: NDArray[np.float64]
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    def poles(self) -> NDArray[np.complex128]:
+        """Eigenvalues of A [rad/s]."""
+        return np.linalg.eigvals(self.A)
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One vibration mode of the vehicle.
+
+    Attributes
+    ----------
+    name : str
+        Descriptive name ("carbody bounce", "1st bending", ...).
+    frequency_hz : float
+        Damped natural frequency Im(λ)/2π [Hz] (0 for an overdamped mode).
+    damping_ratio : float
+        ζ = −Re(λ)/|λ| [-].
+    undamped_frequency_hz : float
+        |λ|/2π [Hz].
+    """
+
+    name: str
+    frequency_hz: float
+    damping_ratio: float
+    undamped_frequency_hz: float
+
+
+def _ordinal(i: int) -> str:
+    suffix = "th" if 10 <= i % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(i % 10, "th")
+    return f"{i}{suffix}"
+
+
+class VerticalVehicle:
+    """Vertical model of a flexible carbody on two bogies (Zhou et al. 2009).
+
+    Parameters
+    ----------
+    params : VehicleParameters, optional
+        Vehicle data; the reconstructed defaults when omitted.
+
+    Attributes
+    ----------
+    M, C, K : ndarray, shape (N, N)
+        Mass, damping and stiffness matrices of the N = 6 + n generalised coordinates.
+    D_w, D_dw : ndarray, shape (N, 4)
+        Track displacement and velocity input matrices (eq. 17).
+    D_F : ndarray, shape (N, 2)
+        Actuator force input matrix (DESIGN.md §2.4).
+    A, B : ndarray
+        State-space matrices of x = [y, ẏ]: A = [[0, I], [−M⁻¹K, −M⁻¹C]],
+        B = [[0], [M⁻¹ [D_w D_dw D_F]]].
+
+    Notes
+    -----
+    Every spring-damper is a connection between two points with displacement maps a and b
+    (rows mapping y to a point's vertical displacement). It adds k (a − b)(a − b)ᵀ to K and
+    c (a − b)(a − b)ᵀ to C (DESIGN.md §2.3). A primary connection to wheelset j adds k_p a aᵀ
+    to K, c_p a aᵀ to C, k_p a to column j of D_w and c_p a to column j of D_dw.
+    """
+
+    def __init__(self, params: VehicleParameters | None = None) -> None:
+        if params is None:
+            params = VehicleParameters()
+        if not isinstance(params, VehicleParameters):
+            raise TypeError(
+                f"params must be a VehicleParameters instance, got {type(params).__name__}"
+            )
+        self.params = params
+        p = params
+        n = p.n_modes
+        self.n_modes = n
+        self.n_dof = 6 + n
+        self._bogie_index = (2 + n, 4 + n)  # index of z_t1, z_t2; θ_tj follows each
+
+        self.coordinate_names: tuple[str, ...] = (
+            "z_b",
+            "theta_b",
+            *(f"q_{i}" for i in range(1, n + 1)),
+            "z_t1",
+            "theta_t1",
+            "z_t2",
+            "theta_t2",
+        )
+        N = self.n_dof
+        self.M = np.diag(
+            [p.carbody_mass, p.carbody_pitch_inertia]
+            + [p.carbody_mass] * n
+            + [p.bogie_mass, p.bogie_pitch_inertia] * 2
+        )
+        K = np.zeros((N, N))
+        C = np.zeros((N, N))
+        D_w = np.zeros((N, N_WHEELSETS))
+        D_dw = np.zeros((N, N_WHEELSETS))
+        D_F = np.zeros((N, N_ACTUATORS))
+
+        # Secondary suspensions and actuators: carbody point above bogie j ↔ bogie j centre.
+        for j, xj in enumerate(p.bogie_positions):
+            rel = self.carbody_point(xj) - self.bogie_point(j + 1, xj)
+            K += p.secondary_stiffness * np.outer(rel, rel)
+            C += p.secondary_damping * np.outer(rel, rel)
+            D_F[:, j] = rel  # +F_j on the carbody at l_j, −F_j on z_tj (DESIGN.md §2.4)
+
+        # Primary suspensions: bogie point above wheelset j ↔ the track under wheelset j.
+        for j, xw in enumerate(p.wheelset_positions):
+            bogie = 1 if j < 2 else 2
+            a = self.bogie_point(bogie, xw)
+            K += p.primary_stiffness * np.outer(a, a)
+            C += p.primary_damping * np.outer(a, a)
+            D_w[:, j] = p.primary_stiffness * a
+            D_dw[:, j] = p.primary_damping * a
+
+        # Modal stiffness m_b ω_i² and damping 2 m_b ξ_i ω_i of the bending modes.
+        omega = 2.0 * np.pi * np.asarray(p.bending_frequencies)
+        xi = np.asarray(p.bending_damping_ratios)
+        idx = np.arange(2, 2 + n)
+        K[idx, idx] += p.carbody_mass * omega**2
+        C[idx, idx] += 2.0 * p.carbody_mass * xi * omega
+
+        self.K = K
+        self.C = C
+        self.D_w = D_w
+        self.D_dw = D_dw
+        self.D_F = D_F
+        Minv = np.diag(1.0 / np.diag(self.M))
+        # x = [y, ẏ]: ẋ = A x + B u with u = [z_w1..4, ż_w1..4, F_1, F_2].
+        self.A = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ K, -Minv @ C]])
+        forcing = Minv @ np.hstack([D_w, D_dw, D_F])
+        self.B = np.vstack([np.zeros((N, forcing.shape[1])), forcing])
+
+    # ------------------------------------------------------------------ point maps
+    def _check_positions(self, x: ArrayLike) -> NDArray[np.float64]:
+        xa = np.atleast_1d(np.asarray(x, dtype=float))
+        if xa.ndim != 1:
+            raise ValueError(f"positions must be a scalar or a 1-D sequence, got shape {xa.shape}")
+        L = self.params.carbody_length
+        bad = ~np.isfinite(xa) | (xa < 0.0) | (xa > L)
+        if bad.any():
+            raise ValueError(
+                f"position x = {float(xa[bad][0])!r} m lies outside the carbody: "
+                f"positions are metres from the leading end, 0 ≤ x ≤ L = {L} m"
+            )
+        return xa
+
+    def carbody_point(self, x: ArrayLike) -> NDArray[np.float64]:
+        """Displacement map a_body(x) of carbody points, z(x) = a_body(x)ᵀ y.
+
+        a_body(x) = [1, L/2 − x, Y_1(x), …, Y_n(x), 0, 0, 0, 0] (DESIGN.md §2.1).
+
+        Parameters
+        ----------
+        x : float or array_like
+            Positions [m from the leading end].
+
+        Returns
+        -------
+        ndarray
+            Shape (N,) for a scalar x, (len(x), N) for a sequence.
+        """
+        scalar = np.ndim(x) == 0
+        xa = self._check_positions(x)
+        L = self.params.carbody_length
+        rows = np.zeros((xa.size, self.n_dof))
+        rows[:, 0] = 1.0
+        rows[:, 1] = L / 2.0 - xa
+        rows[:, 2 : 2 + self.n_modes] = mode_shapes(xa, L, self.n_modes).T
+        return rows[0] if scalar else rows
+
+    def bogie_point(self, bogie: int, x: float) -> NDArray[np.float64]:
+        """Displacement map of the point of bogie ``bogie`` (1 or 2) at x [m]:
+        z = z_tj + (x_j − x) θ_tj."""
+        if bogie not in (1, 2):
+            raise ValueError(f"bogie = {bogie!r}: must be 1 (leading) or 2 (trailing)")
+        row = np.zeros(self.n_dof)
+        i = self._bogie_index[bogie - 1]
+        row[i] = 1.0
+        row[i + 1] = self.params.bogie_positions[bogie - 1] - float(x)
+        return row
+
+    # ------------------------------------------------------------------ state space
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """``[y, ẏ]``: coordinates then their rates (prefix ``d``)."""
+        return self.coordinate_names + tuple(f"d{c}" for c in self.coordinate_names)
+
+    def acceleration_rows(
+        self, rows: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Output maps (C, D) of the accelerations rowsᵀ ÿ of displacement maps ``rows``."""
+        rows = np.atleast_2d(rows)
+        return rows @ self.A[self.n_dof :], rows @ self.B[self.n_dof :]
+
+    def displacement_rows(
+        self, rows: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Output maps (C, D) of the displacements rowsᵀ y."""
+        rows = np.atleast_2d(rows)
+        zeros = np.zeros((rows.shape[0], self.n_dof))
+        return np.hstack([rows, zeros]), np.zeros((rows.shape[0], len(INPUT_NAMES)))
+
+    def velocity_rows(
+        self, rows: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Output maps (C, D) of the velocities rowsᵀ ẏ."""
+        rows = np.atleast_2d(rows)
+        zeros = np.zeros((rows.shape[0], self.n_dof))
+        return np.hstack([zeros, rows]), np.zeros((rows.shape[0], len(INPUT_NAMES)))
+
+    def carbody_acceleration(
+        self, positions: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(C, D) of the carbody vertical acceleration at ``positions`` [m]; output in m/s².
+
+        There is no feedthrough from the track (D is zero there) but there is from the
+        actuator forces.
+        """
+        return self.acceleration_rows(self.carbody_point(np.atleast_1d(positions)))
+
+    def bogie_acceleration(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(C, D) of the vertical accelerations of bogie centres 1 and 2 [m/s²]."""
+        rows = np.vstack([self.bogie_point(j, self.params.bogie_positions[j - 1]) for j in (1, 2)])
+        return self.acceleration_rows(rows)
+
+    def secondary_relative_rows(self) -> NDArray[np.float64]:
+        """Rows of the secondary deflections: carbody above bogie j minus bogie centre j [m],
+        positive when the suspension extends."""
+        return np.vstack(
+            [
+                self.carbody_point(xj) - self.bogie_point(j + 1, xj)
+                for j, xj in enumerate(self.params.bogie_positions)
+            ]
+        )
+
+    def secondary_deflection(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(C, D) of the two secondary deflections [m], positive in extension."""
+        return self.displacement_rows(self.secondary_relative_rows())
+
+    def secondary_velocity(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(C, D) of the two secondary deflection rates [m/s], positive in extension."""
+        return self.velocity_rows(self.secondary_relative_rows())
+
+    def primary_deflection(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(C, D) of the four primary deflections [m]: bogie point above wheelset j minus
+        z_wj, positive in extension."""
+        p = self.params
+        rows = np.vstack(
+            [self.bogie_point(1 if j < 2 else 2, xw) for j, xw in enumerate(p.wheelset_positions)]
+        )
+        C, D = self.displacement_rows(rows)
+        D[:, :N_WHEELSETS] = -np.eye(N_WHEELSETS)
+        return C, D
+
+    def state_space(self, positions: ArrayLike) -> StateSpace:
+        """Continuous state space with carbody accelerations at ``positions`` as outputs.
+
+        Parameters
+        ----------
+        positions : float or array_like
+            Carbody floor positions x [m from the leading end], 0 ≤ x ≤ L.
+
+        Returns
+        -------
+        StateSpace
+            States ``[y, ẏ]``, inputs ``[z_w1..z_w4, ż_w1..ż_w4, F_1, F_2]``, outputs the
+            carbody vertical accelerations [m/s²] at each position.
+        """
+        xa = self._check_positions(positions)
+        C, D = self.carbody_acceleration(xa)
+        return StateSpace(
+            A=self.A,
+            B=self.B,
+            C=C,
+            D=D,
+            state_names=self.state_names,
+            input_names=INPUT_NAMES,
+            output_names=tuple(f"acc(x={x:g} m)" for x in xa),
+        )
+
+    # ------------------------------------------------------------------ modes
+    def modes(self) -> list[Mode]:
+        """Damped vibration modes, sorted by frequency, each named by its dominant motion.
+
+        The name comes from the share of kinetic energy ½ m_i |v_i|² of each coordinate in
+        the mode's eigenvector. Overdamped real poles are reported with frequency 0.
+        """
+        eigval, eigvec = np.linalg.eig(self.A)
+        N = self.n_dof
+        masses = np.diag(self.M)
+        result: list[Mode] = []
+        used = np.zeros(eigval.size, dtype=bool)
+        for k in np.argsort(np.abs(eigval)):
+            lam = eigval[k]
+            if used[k] or lam.imag < 0:
+                continue
+            used[k] = True
+            energy = masses * np.abs(eigvec[:N, k]) ** 2
+            name = self._mode_name(energy, eigvec[:N, k])
+            mag = abs(lam)
+            if abs(lam.imag) <= 1e-9 * max(mag, 1.0):
+                name += " (overdamped)"
+            result.append(
+                Mode(
+                    name=name,
+                    frequency_hz=float(abs(lam.imag) / (2 * np.pi)),
+                    damping_ratio=float(-lam.real / mag) if mag > 0 else 1.0,
+                    undamped_frequency_hz=float(mag / (2 * np.pi)),
+                )
+            )
+        result.sort(key=lambda m: (m.frequency_hz, m.undamped_frequency_hz))
+        return result
+
+    def _mode_name(self, energy: NDArray[np.float64], shape: NDArray[np.complex128]) -> str:
+        n = self.n_modes
+        i1, i2 = self._bogie_index
+        groups = {
+            "carbody bounce": energy[0],
+            "carbody pitch": energy[1],
+            **{f"{_ordinal(i)} bending": energy[1 + i] for i in range(1, n + 1)},
+            "bogie bounce": energy[i1] + energy[i2],
+            "bogie pitch": energy[i1 + 1] + energy[i2 + 1],
+        }
+        name = max(groups, key=groups.__getitem__)
+        if name.startswith("bogie"):
+            off = 0 if name == "bogie bounce" else 1
+            e1, e2 = energy[i1 + off], energy[i2 + off]
+            share = e1 / (e1 + e2)
+            if share > 0.9:
+                name += ", bogie 1"
+            elif share < 0.1:
+                name += ", bogie 2"
+            else:
+                same = (shape[i1 + off] * np.conj(shape[i2 + off])).real > 0
+                name += ", in phase" if same else ", anti-phase"
+        return name
+
+    def summary(self) -> str:
+        """Human-readable model summary: geometry, sizes and the modal table."""
+        p = self.params
+        l1, l2 = p.bogie_positions
+        lines = [
+            f"Vertical vehicle model: {self.n_dof} degrees of freedom "
+            f"(carbody bounce, pitch, {self.n_modes} bending mode(s); 2 bogies x bounce, pitch), "
+            f"{2 * self.n_dof} states",
+            f"  carbody length L = {p.carbody_length:g} m, mass m_b = {p.carbody_mass:g} kg, "
+            f"pitch inertia I_b = {p.carbody_pitch_inertia:.5g} kg m^2",
+            f"  bogie centres l1 = {l1:g} m, l2 = {l2:g} m from the leading end; wheelsets at "
+            + ", ".join(f"{x:g}" for x in p.wheelset_positions)
+            + " m",
+            f"  secondary k_s = {p.secondary_stiffness:g} N/m, c_s = {p.secondary_damping:g} N s/m"
+            f" per bogie; primary k_p = {p.primary_stiffness:g} N/m, "
+            f"c_p = {p.primary_damping:g} N s/m per axle",
+        ]
+        bending = zip(p.bending_frequencies, p.bending_damping_ratios, strict=True)
+        for i, (f, xi) in enumerate(bending, 1):
+            lines.append(f"  bending mode {i}: f = {f:.4g} Hz, xi = {100 * xi:.3g} %")
+        lines.append("")
+        lines.append(format_mode_table(self.modes()))
+        return "\n".join(lines)
+
+
+def format_mode_table(modes: list[Mode]) -> str:
+    """Table of modes like the paper's Table 2."""
+    header = f"{'mode':<28} {'damped freq (Hz)':>16} {'damping ratio (%)':>18}"
+    lines = [header, "-" * len(header)]
+    for m in modes:
+        lines.append(f"{m.name:<28} {m.frequency_hz:>16.3f} {100 * m.damping_ratio:>18.1f}")
+    return "\n".join(lines)

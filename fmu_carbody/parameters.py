@@ -1,0 +1,273 @@
+"""Vehicle parameters of the vertical flexible-carbody model.
+
+The defaults are the *reconstructed* parameter set of DESIGN.md §2.5. The source paper's
+Table 1 numbers were lost; the values kept from the paper are m_t, l_b, l_w and L, the rest are
+estimates chosen so that the model reproduces the paper's stated findings. They are not the
+paper's Table 1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["VehicleParameters"]
+
+_DEFAULT_CARBODY_MASS = 36_000.0
+_DEFAULT_CARBODY_LENGTH = 24.5
+# First antisymmetric mode from the uniform-beam ratio (7.8532/4.7300)^2 (DESIGN.md §2.5).
+_DEFAULT_F2 = 10.0 * (7.853204624095838 / 4.730040744862704) ** 2
+
+_POSITIVE = (
+    "carbody_mass",
+    "carbody_pitch_inertia",
+    "carbody_length",
+    "bogie_mass",
+    "bogie_pitch_inertia",
+    "bogie_half_spacing",
+    "half_wheelbase",
+    "secondary_stiffness",
+    "primary_stiffness",
+)
+_NON_NEGATIVE = ("secondary_damping", "primary_damping")
+_TUPLES = ("bending_frequencies", "bending_damping_ratios")
+
+
+@dataclass(frozen=True)
+class VehicleParameters:
+    """Immutable parameter set of the vertical vehicle model, SI units throughout.
+
+    Parameters
+    ----------
+    carbody_mass : float
+        m_b, carbody mass [kg]. Also the modal mass of every bending mode.
+    carbody_pitch_inertia : float
+        I_b, carbody pitch moment of inertia about its centre [kg m²].
+    carbody_length : float
+        L, carbody length [m]; x runs from 0 at the leading end to L at the rear.
+    bogie_mass : float
+        m_t, mass of one bogie frame [kg].
+    bogie_pitch_inertia : float
+        I_t, pitch moment of inertia of one bogie frame [kg m²].
+    bogie_half_spacing : float
+        l_b, half the distance between the bogie centres [m].
+    half_wheelbase : float
+        l_w, half the bogie wheelbase [m].
+    secondary_stiffness : float
+        k_s, vertical secondary stiffness per bogie [N/m].
+    secondary_damping : float
+        c_s, vertical secondary damping per bogie [N s/m].
+    primary_stiffness : float
+        k_p, vertical primary stiffness per axle [N/m].
+    primary_damping : float
+        c_p, vertical primary damping per axle [N s/m].
+    bending_frequencies : tuple of float
+        f_i, undamped natural frequency of each flexible mode in beam order (1st symmetric,
+        1st antisymmetric, ...) [Hz]. The empty tuple is the rigid carbody.
+    bending_damping_ratios : tuple of float
+        ξ_i, modal damping ratio of each flexible mode [-], same length as
+        ``bending_frequencies``, each in [0, 1).
+
+    Raises
+    ------
+    ValueError
+        If a value is non-finite or breaks a physical rule. The message names the field, the
+        value and the rule.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> p = VehicleParameters()
+    >>> soft = dataclasses.replace(p, bending_frequencies=(6.0, 16.5))
+    """
+
+    carbody_mass: float = _DEFAULT_CARBODY_MASS
+    carbody_pitch_inertia: float = _DEFAULT_CARBODY_MASS * _DEFAULT_CARBODY_LENGTH**2 / 12.0
+    carbody_length: float = _DEFAULT_CARBODY_LENGTH
+    bogie_mass: float = 2_600.0
+    bogie_pitch_inertia: float = 2_100.0
+    bogie_half_spacing: float = 8.75
+    half_wheelbase: float = 1.25
+    secondary_stiffness: float = 0.40e6
+    secondary_damping: float = 20.0e3
+    primary_stiffness: float = 2.35e6
+    primary_damping: float = 40.0e3
+    bending_frequencies: tuple[float, ...] = (10.0, _DEFAULT_F2)
+    bending_damping_ratios: tuple[float, ...] = (0.02, 0.02)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in _TUPLES:
+                if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+                    raise ValueError(
+                        f"{f.name} = {value!r}: must be a tuple of numbers (one per bending mode)"
+                    )
+                items = tuple(value)
+                for item in items:
+                    _check_number(f.name, item)
+                object.__setattr__(self, f.name, tuple(float(v) for v in items))
+            else:
+                _check_number(f.name, value)
+                object.__setattr__(self, f.name, float(value))
+
+        for name in _POSITIVE:
+            value = getattr(self, name)
+            if not value > 0.0:
+                raise ValueError(f"{name} = {value!r}: must be positive")
+        for name in _NON_NEGATIVE:
+            value = getattr(self, name)
+            if value < 0.0:
+                raise ValueError(f"{name} = {value!r}: must not be negative")
+        for i, f_hz in enumerate(self.bending_frequencies):
+            if not f_hz > 0.0:
+                raise ValueError(
+                    f"bending_frequencies[{i}] = {f_hz!r}: "
+                    "bending frequencies must be positive (Hz)"
+                )
+        for i, xi in enumerate(self.bending_damping_ratios):
+            if not 0.0 <= xi < 1.0:
+                raise ValueError(
+                    f"bending_damping_ratios[{i}] = {xi!r}: damping ratio must lie in [0, 1)"
+                )
+        if len(self.bending_frequencies) != len(self.bending_damping_ratios):
+            raise ValueError(
+                f"bending_damping_ratios has {len(self.bending_damping_ratios)} entries but "
+                f"bending_frequencies has {len(self.bending_frequencies)}: "
+                "give one damping ratio per bending mode"
+            )
+        if self.half_wheelbase >= self.bogie_half_spacing:
+            raise ValueError(
+                f"half_wheelbase = {self.half_wheelbase!r}: must be smaller than "
+                f"bogie_half_spacing = {self.bogie_half_spacing!r} (l_w < l_b), "
+                "otherwise the wheelsets of the two bogies overlap"
+            )
+        reach = self.bogie_half_spacing + self.half_wheelbase
+        if reach >= self.carbody_length / 2.0:
+            raise ValueError(
+                f"bogie_half_spacing + half_wheelbase = {reach!r}: the outer wheelsets must lie "
+                f"inside the carbody, l_b + l_w < L/2 = {self.carbody_length / 2.0!r} "
+                f"(carbody_length = {self.carbody_length!r})"
+            )
+
+    # ------------------------------------------------------------------ derived geometry
+    @property
+    def n_modes(self) -> int:
+        """Number of flexible (bending) modes n."""
+        return len(self.bending_frequencies)
+
+    @property
+    def bogie_positions(self) -> tuple[float, float]:
+        """Bogie centres (l1, l2) = (L/2 − l_b, L/2 + l_b) [m from the leading end]."""
+        c = self.carbody_length / 2.0
+        return (c - self.bogie_half_spacing, c + self.bogie_half_spacing)
+
+    @property
+    def wheelset_positions(self) -> tuple[float, float, float, float]:
+        """Wheelsets 1..4, leading to trailing: l1 ∓ l_w, l2 ∓ l_w [m from the leading end]."""
+        l1, l2 = self.bogie_positions
+        lw = self.half_wheelbase
+        return (l1 - lw, l1 + lw, l2 - lw, l2 + lw)
+
+    def wheelset_delays(self, speed: float) -> tuple[float, float, float, float]:
+        """Track delays τ_j = (0, 2 l_w, 2 l_b, 2 l_b + 2 l_w) / V [s] at ``speed`` V [m/s]."""
+        speed = float(speed)
+        if not (math.isfinite(speed) and speed > 0.0):
+            raise ValueError(f"speed = {speed!r}: must be a positive finite value in m/s")
+        x1 = self.wheelset_positions[0]
+        return tuple((x - x1) / speed for x in self.wheelset_positions)  # type: ignore[return-value]
+
+    # ------------------------------------------------------------------ TOML
+    def to_dict(self) -> dict[str, Any]:
+        """Field name → value, tuples as lists (TOML arrays)."""
+        return {
+            f.name: list(getattr(self, f.name)) if f.name in _TUPLES else getattr(self, f.name)
+            for f in fields(self)
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "mapping") -> VehicleParameters:
+        """Build from a mapping of field names; missing keys take the defaults.
+
+        Raises
+        ------
+        ValueError
+            On an unknown key or a value of the wrong type, naming the key and ``source``.
+        """
+        known = {f.name for f in fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key not in known:
+                raise ValueError(
+                    f"{source}: unknown key {key!r}; valid keys are {', '.join(sorted(known))}"
+                )
+            if key in _TUPLES:
+                if not isinstance(value, (list, tuple)):
+                    raise ValueError(
+                        f"{source}: key {key!r} = {value!r} must be an array of numbers"
+                    )
+                for item in value:
+                    if not _is_number(item):
+                        raise ValueError(
+                            f"{source}: key {key!r} holds {item!r}, which is not a number"
+                        )
+                kwargs[key] = tuple(float(v) for v in value)
+            else:
+                if not _is_number(value):
+                    raise ValueError(f"{source}: key {key!r} = {value!r} must be a number")
+                kwargs[key] = float(value)
+        try:
+            return cls(**kwargs)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from None
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> VehicleParameters:
+        """Read a parameter file: flat ``key = value`` pairs named as the fields (SI units).
+
+        Keys that are absent take their defaults, so a file may hold only what it changes.
+        """
+        path = Path(path)
+        try:
+            with path.open("rb") as fh:
+                data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path}: not valid TOML: {exc}") from None
+        return cls.from_dict(data, source=str(path))
+
+    def to_toml(self, path: str | Path) -> None:
+        """Write every field to ``path`` as TOML, readable by :meth:`from_toml`."""
+        lines = ["# fmu_carbody vehicle parameters, SI units (DESIGN.md §2.5)"]
+        for key, value in self.to_dict().items():
+            if isinstance(value, list):
+                lines.append(f"{key} = [{', '.join(repr(float(v)) for v in value)}]")
+            else:
+                lines.append(f"{key} = {float(value)!r}")
+        Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+    def replace(self, **changes: Any) -> VehicleParameters:
+        """Shorthand for :func:`dataclasses.replace`."""
+        return dataclasses.replace(self, **changes)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_number(name: str, value: Any) -> None:
+    if not _is_number(value) and not hasattr(value, "__float__"):
+        raise ValueError(f"{name} = {value!r}: must be a real number")
+    if isinstance(value, bool):
+        raise ValueError(f"{name} = {value!r}: must be a real number, not a boolean")
+    if not math.isfinite(float(value)):
+        raise ValueError(f"{name} = {value!r}: must be finite")
