@@ -1,0 +1,164 @@
+import math
+
+import numpy as np
+import pytest
+
+from fmu_carbody.comfort import (
+    perception_filter,
+    rating,
+    sperling_band,
+    sperling_filter,
+    sperling_from_rms,
+    sperling_weighting,
+    weighted_rms,
+)
+
+
+def _response(ss, freq_hz):
+    """G(j2πf) of a state-space system, evaluated directly from its matrices."""
+    n = ss.A.shape[0]
+    return np.array(
+        [
+            (ss.C @ np.linalg.solve(2j * np.pi * f * np.eye(n) - ss.A, ss.B) + ss.D)[0, 0]
+            for f in freq_hz
+        ]
+    )
+
+
+def test_perception_filter_magnitude_is_weighting():
+    f = np.logspace(-2, 2.5, 200)
+    G = _response(perception_filter(), f)
+    np.testing.assert_allclose(np.abs(G), sperling_weighting(f), rtol=1e-12)
+
+
+def test_perception_filter_poles_and_coefficients():
+    # DESIGN.md §4.1: real pole at 0.724 Hz, complex pair of natural frequency 6.13 Hz.
+    poles = np.linalg.eigvals(perception_filter().A) / (2 * np.pi)
+    real = poles[np.abs(poles.imag) < 1e-9]
+    pair = poles[poles.imag > 1e-9]
+    assert np.all(poles.real < 0)
+    assert -real[0].real == pytest.approx(0.724, abs=5e-4)
+    assert abs(pair[0]) == pytest.approx(6.13, abs=5e-3)
+    assert np.allclose(perception_filter().D, 0.0)
+
+
+def test_weighting_limits():
+    # Low frequency: B ≈ 0.588 √1.911 f; high frequency: B ≈ 0.588 · 0.25/0.0368 / f.
+    assert sperling_weighting(1e-4) == pytest.approx(0.588 * math.sqrt(1.911) * 1e-4, rel=1e-6)
+    assert sperling_weighting(1e4) == pytest.approx(0.588 * 0.25 / 0.0368 / 1e4, rel=1e-4)
+    with pytest.raises(ValueError, match="non-negative"):
+        sperling_weighting([-1.0])
+
+
+def test_sperling_from_rms_formula():
+    assert sperling_from_rms(1.0) == pytest.approx(4.42)
+    # 4.42 = (100 √2)^0.3: a 1 cm/s² peak sinusoid (a_rms = 0.01/√2) gives W = 1.
+    assert 4.42 == pytest.approx((100 * math.sqrt(2)) ** 0.3, rel=1e-3)
+    a = np.array([0.05, 0.2, 0.5])
+    np.testing.assert_allclose(sperling_from_rms(a), 4.42 * a**0.3, rtol=1e-15)
+    with pytest.raises(ValueError, match="non-negative"):
+        sperling_from_rms(-0.1)
+
+
+@pytest.mark.parametrize("freq", [0.8, 3.0, 12.0, 25.0])
+def test_weighted_rms_of_sinusoid_is_weighted_amplitude(freq):
+    # Tustin: the discrete filter has exactly the gain B(f_w), f_w = tan(π f dt)/(π dt).
+    # The start-up transient (slowest time constant 0.22 s) biases a_w² by at most about
+    # 0.22 s / 200 s ≈ 0.1 %, a_w by 0.05 %; the record holds whole periods.
+    dt, amp = 2e-3, 0.3
+    t = np.arange(0.0, 200.0, dt)
+    acc = amp * np.sin(2 * np.pi * freq * t)
+    f_w = math.tan(math.pi * freq * dt) / (math.pi * dt)
+    got = weighted_rms(acc, dt)
+    assert got == pytest.approx(float(sperling_weighting(f_w)) * amp / math.sqrt(2), rel=1e-3)
+    # Documented bound against the continuous weighting: 2 (π f dt)² / 3 (+ transient).
+    bound = 2 * (math.pi * freq * dt) ** 2 / 3 + 1e-3
+    assert got == pytest.approx(float(sperling_weighting(freq)) * amp / math.sqrt(2), rel=bound)
+
+
+def test_weighted_rms_is_linear_and_white_noise_matches_integral():
+    rng = np.random.default_rng(1)
+    dt = 2e-3
+    x = rng.standard_normal(300_000)
+    assert weighted_rms(3 * x, dt) == pytest.approx(3 * weighted_rms(x, dt), rel=1e-12)
+    # Sampled unit white noise has a flat one-sided PSD 2 dt up to the Nyquist frequency:
+    # a_w² = ∫_0^{fN} B² 2dt df (statistical error ~ 1/√(N dt · bandwidth) ≈ 1 %).
+    f = np.linspace(0, 0.5 / dt, 200_001)
+    expected = math.sqrt(np.trapezoid(sperling_weighting(f) ** 2 * 2 * dt, f))
+    assert weighted_rms(x, dt) == pytest.approx(expected, rel=0.03)
+
+
+@pytest.mark.parametrize("freq", [1.0, 2.0, 4.0, 5.9, 7.0, 10.0])
+def test_filter_and_band_agree_for_sinusoid(freq):
+    dt = 1e-3
+    t = np.arange(0.0, 20.0, dt)
+    acc = 0.4 * np.sin(2 * np.pi * freq * t + 0.3)
+    assert sperling_band(acc, dt) == pytest.approx(sperling_filter(acc, dt), rel=0.10)
+
+
+def test_band_method_single_line_formula():
+    # A 2 cm/s² sinusoid at 4 Hz on an exact FFT line: W = 0.896 (A³ · 0.325 f² / f)^0.1.
+    dt = 5e-3
+    t = np.arange(0.0, 10.0, dt)
+    acc = 0.02 * np.cos(2 * np.pi * 4.0 * t)
+    expected = 0.896 * (2.0**3 * 0.325 * 4.0**2 / 4.0) ** 0.1
+    assert sperling_band(acc, dt) == pytest.approx(expected, rel=1e-10)
+    # Lines below 0.5 Hz are ignored: a 0.3 Hz sinusoid scores nothing.
+    assert sperling_band(0.5 * np.sin(2 * np.pi * 0.3 * t), dt) == pytest.approx(0.0, abs=0.3)
+
+
+def test_band_method_is_cubic_norm_not_rms():
+    # Two lines: the band method combines the line indices as (Σ W_zi^10)^(1/10); the RMS
+    # method combines the weighted powers, (a_1² + a_2²)^0.15. For equal indices the first
+    # grows by 2^0.1 = 1.072, the second by 2^0.15 = 1.110.
+    dt = 5e-3
+    t = np.arange(0.0, 10.0, dt)
+    one = 0.02 * np.cos(2 * np.pi * 3.0 * t)
+    other = 0.02 * np.cos(2 * np.pi * 3.5 * t)
+    w1, w2 = sperling_band(one, dt), sperling_band(other, dt)
+    both = sperling_band(one + other, dt)
+    assert both == pytest.approx((w1**10 + w2**10) ** 0.1, rel=1e-9)
+    r1, r2 = sperling_filter(one, dt), sperling_filter(other, dt)
+    rms_both = sperling_filter(one + other, dt)
+    assert rms_both == pytest.approx((r1 ** (2 / 0.3) + r2 ** (2 / 0.3)) ** 0.15, rel=5e-3)
+    assert rms_both / max(r1, r2) > both / max(w1, w2) + 0.02
+
+
+@pytest.mark.parametrize(
+    ("wz", "gb", "feel"),
+    [
+        (0.8, "excellent", "below just noticeable"),
+        (2.2, "excellent", "clearly noticeable"),
+        (2.5, "good", "more pronounced but not unpleasant"),
+        (2.75, "good", "more pronounced but not unpleasant"),
+        (2.9, "acceptable", "more pronounced but not unpleasant"),
+        (3.0, "acceptable", "strong, irregular but tolerable"),
+        (3.3, "not acceptable", "very irregular"),
+        (4.2, "not acceptable", "extremely unpleasant"),
+    ],
+)
+def test_rating(wz, gb, feel):
+    assert rating(wz) == f"{gb} (GB 5599); {feel} (Sperling)"
+
+
+@pytest.mark.parametrize(
+    ("acc", "dt", "match"),
+    [
+        (np.ones(5000), 0.0, r"dt = 0\.0"),
+        (np.ones(5000), float("nan"), "dt = nan"),
+        (np.r_[np.ones(4000), np.nan], 1e-3, r"acc\[4000\] = nan"),
+        (np.ones(100), 1e-3, "too short"),
+        (np.ones((100, 100)), 1e-3, "1-D"),
+    ],
+)
+def test_bad_records_rejected(acc, dt, match):
+    for fn in (weighted_rms, sperling_filter, sperling_band):
+        with pytest.raises(ValueError, match=match):
+            fn(acc, dt)
+
+
+def test_rating_rejects_bad_values():
+    with pytest.raises(ValueError, match="wz = nan"):
+        rating(float("nan"))
+    with pytest.raises(ValueError, match="wz = -1"):
+        rating(-1.0)
