@@ -1,0 +1,434 @@
+"""Ride analysis: carbody acceleration spectra and Sperling indices (DESIGN.md §3–5).
+
+Two methods give the Sperling index W_z = 4.42 a_w^0.3 of the carbody vertical acceleration:
+
+``"frequency"`` (the accuracy reference)
+    a_w² = ∫_0^∞ B(f)² |H(f)|² S_f(f) df, with H the carbody acceleration per metre of track
+    at wheelset 1 and the **exact** wheelbase delays e^{−jωτ_j} (DESIGN.md §5). H is evaluated
+    by one modal decomposition of the vehicle's A matrix for all frequencies at once, and the
+    integral by Gauss–Legendre panels placed from the problem's own scales (see
+    :func:`quadrature_grid`).
+``"covariance"`` (the paper's method)
+    One augmented state space — track shaping filter, rational delay approximations, vehicle,
+    one perception filter per output — and one Lyapunov solve A P + P Aᵀ + q B Bᵀ = 0 with
+    q = π (DESIGN.md §3.2). The delays are cascades of Padé sections sized from the bandwidth
+    (see :mod:`fmu_carbody.delays`).
+
+Speeds in this module's public API are km/h (the paper's unit); the track spectra take m/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .comfort import sperling_from_rms, sperling_weighting
+from .model import VerticalVehicle
+from .parameters import VehicleParameters
+from .track import TrackSpectrum, get_spectrum
+
+__all__ = [
+    "METHODS",
+    "acceleration_psd",
+    "frequency_response",
+    "quadrature_grid",
+    "sperling",
+    "sperling_reference",
+    "sweep",
+    "weighted_rms",
+]
+
+METHODS = ("frequency", "covariance")
+_N_TRACK_INPUTS = 4
+
+
+# ---------------------------------------------------------------------------- validation
+def check_speed_kmh(speed_kmh: float) -> float:
+    """Validate a running speed [km/h] and return it in m/s."""
+    try:
+        v = float(speed_kmh)
+    except (TypeError, ValueError):
+        raise ValueError(f"speed_kmh = {speed_kmh!r}: must be a number (km/h)") from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"speed_kmh = {speed_kmh!r}: must be positive and finite (km/h)")
+    return v / 3.6
+
+
+def _check_params(params: VehicleParameters | None) -> VehicleParameters:
+    if params is None:
+        return VehicleParameters()
+    if not isinstance(params, VehicleParameters):
+        raise TypeError(f"params must be a VehicleParameters instance, got {type(params).__name__}")
+    return params
+
+
+def _check_freqs(freqs_hz: ArrayLike) -> NDArray[np.float64]:
+    f = np.asarray(freqs_hz, dtype=float)
+    if f.ndim != 1 or f.size == 0:
+        raise ValueError(
+            f"freqs_hz: need a non-empty 1-D array of frequencies (Hz), got shape {f.shape}"
+        )
+    bad = ~np.isfinite(f) | (f < 0.0)
+    if bad.any():
+        raise ValueError(
+            f"freqs_hz contains {float(f[bad][0])!r}: frequencies must be finite and ≥ 0 (Hz)"
+        )
+    return f
+
+
+def _check_positions(vehicle: VerticalVehicle, positions: ArrayLike) -> NDArray[np.float64]:
+    x = np.atleast_1d(np.asarray(positions, dtype=float))
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"positions: need a non-empty 1-D sequence (m), got shape {x.shape}")
+    vehicle.carbody_point(x)  # the model's own range check: 0 ≤ x ≤ L
+    return x
+
+
+def _check_method(method: str) -> str:
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r}: unknown method; choose one of {', '.join(METHODS)}")
+    return method
+
+
+# ---------------------------------------------------------------------------- frequency domain
+class _ModalResponse:
+    """H(jω) of carbody accelerations per unit track input at wheelset 1, for many ω at once.
+
+    With A = V Λ V⁻¹ the response to u = [z_w, ż_w] is
+    H(ω) = C V diag(1/(jω − λ)) V⁻¹ (B_z + jω B_dz) e(ω) + D_z e(ω),
+    e_j(ω) = exp(−jωτ_j). Costs O(n_freq · n_states · (4 + n_pos)). If the eigenvector basis is
+    ill-conditioned (a defective A) it falls back to batched linear solves.
+    """
+
+    def __init__(self, vehicle: VerticalVehicle, positions: NDArray[np.float64]) -> None:
+        C, D = vehicle.carbody_acceleration(positions)
+        A = vehicle.A
+        Bz = vehicle.B[:, :_N_TRACK_INPUTS]
+        Bdz = vehicle.B[:, _N_TRACK_INPUTS : 2 * _N_TRACK_INPUTS]
+        self.Dz = D[:, :_N_TRACK_INPUTS]
+        self.Ddz = D[:, _N_TRACK_INPUTS : 2 * _N_TRACK_INPUTS]
+        lam, V = np.linalg.eig(A)
+        self.modal = np.linalg.cond(V) < 1e8
+        if self.modal:
+            Vinv = np.linalg.inv(V)
+            self.lam = lam
+            self.Bz, self.Bdz, self.C = Vinv @ Bz, Vinv @ Bdz, C @ V
+        else:  # pragma: no cover - defective A does not occur for physical damping
+            self.A, self.Bz, self.Bdz, self.C = A, Bz, Bdz, C.astype(complex)
+
+    def __call__(self, omega: NDArray[np.float64], delays: NDArray[np.float64]) -> NDArray:
+        jw = 1j * omega[:, None]
+        e = np.exp(-jw * delays[None, :])  # (n_freq, 4)
+        if self.modal:
+            u = (e @ self.Bz.T + jw * (e @ self.Bdz.T)) / (jw - self.lam[None, :])
+            H = u @ self.C.T
+        else:  # pragma: no cover
+            n = self.A.shape[0]
+            rhs = (e @ self.Bz.T + jw * (e @ self.Bdz.T))[:, :, None]
+            x = np.linalg.solve(jw[:, :, None] * np.eye(n) - self.A, rhs)[:, :, 0]
+            H = x @ self.C.T
+        return H + e @ self.Dz.T + jw * (e @ self.Ddz.T)
+
+
+def frequency_response(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    positions: ArrayLike,
+    freqs_hz: ArrayLike,
+) -> NDArray[np.complex128]:
+    """Carbody acceleration per metre of track amplitude at wheelset 1, exact delays.
+
+    Track input z_w1(t) = Re(e^{jωt}), z_wj(t) = z_w1(t − τ_j) with τ_j the wheelset delays
+    at speed V (DESIGN.md §2.1). The steady carbody acceleration at x is Re(H e^{jωt}).
+
+    Parameters
+    ----------
+    params : VehicleParameters or None
+        Vehicle (defaults when None).
+    speed_kmh : float
+        Running speed V [km/h], > 0.
+    positions : array_like
+        Carbody positions x [m from the leading end], 0 ≤ x ≤ L.
+    freqs_hz : array_like
+        Non-empty 1-D array of frequencies f ≥ 0 [Hz].
+
+    Returns
+    -------
+    ndarray of complex, shape (n_freq, n_pos)
+        H(j2πf) [m/s² per m].
+    """
+    params = _check_params(params)
+    V = check_speed_kmh(speed_kmh)
+    f = _check_freqs(freqs_hz)
+    vehicle = VerticalVehicle(params)
+    x = _check_positions(vehicle, positions)
+    delays = np.asarray(params.wheelset_delays(V))
+    return _ModalResponse(vehicle, x)(2.0 * np.pi * f, delays)
+
+
+def acceleration_psd(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    positions: ArrayLike,
+    freqs_hz: ArrayLike,
+    track: str | TrackSpectrum = "german_high",
+) -> NDArray[np.float64]:
+    """One-sided PSD of carbody vertical acceleration, S_a(f) = |H(j2πf)|² S_f(f).
+
+    Parameters
+    ----------
+    params, speed_kmh, positions, freqs_hz
+        As :func:`frequency_response`.
+    track : str or TrackSpectrum
+        Track spectrum (``"german_high"``, ``"german_low"``) or a spectrum object.
+
+    Returns
+    -------
+    ndarray, shape (n_freq, n_pos)
+        S_a [(m/s²)²/Hz]; ∫_0^∞ S_a df is the acceleration variance.
+    """
+    spectrum = get_spectrum(track)
+    H = frequency_response(params, speed_kmh, positions, freqs_hz)
+    f = np.asarray(freqs_hz, dtype=float)
+    S = spectrum.psd_hz(f, check_speed_kmh(speed_kmh))
+    return np.abs(H) ** 2 * S[:, None]
+
+
+# ---------------------------------------------------------------------------- quadrature
+_GL_ORDER = 8
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(_GL_ORDER)
+
+
+def _gauss_panels(edges: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """Nodes and weights of Gauss–Legendre rules on the panels between sorted ``edges``."""
+    a, b = edges[:-1, None], edges[1:, None]
+    half = 0.5 * (b - a)
+    nodes = (a + b) / 2 + half * _GL_X[None, :]
+    weights = half * _GL_W[None, :]
+    return nodes.ravel(), weights.ravel()
+
+
+def quadrature_grid(
+    vehicle: VerticalVehicle, speed_m_s: float, *, panels_per_decade: int = 16
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Frequencies [Hz] and weights of the a_w² quadrature over 0 ≤ f < ∞.
+
+    The integrand B² |H|² S_f is smooth apart from three scales, and the panel edges follow
+    each of them, with an 8-point Gauss–Legendre rule on every panel:
+
+    * its magnitude spans decades (∝ f⁶ at low f, ∝ f⁻⁶ at high f): log-spaced edges,
+      ``panels_per_decade`` of them, from f_lo = 0.02 Hz to f_hi;
+    * lightly damped poles λ = −σ ± jω_d give Lorentzian peaks of half-width σ/2π: edges at
+      f_d ± σ/2π · 2^k (k = −1 … 6) around each pole that is narrower than its log panel;
+    * the delays make the integrand oscillate in f with period 1/τ_max: no panel is wider
+      than 1/(2 τ_max) below 60 Hz (above it the integrand is < 1e-7 of its peak).
+
+    [0, f_lo] is one Gauss panel (integrand ∝ f⁶ there). The tail [f_hi, ∞) is mapped by
+    f = f_hi/u, u ∈ (0, 1], df = f_hi du/u², where the integrand (∝ f⁻⁶) becomes ∝ u⁴ and is
+    integrated by Gauss panels in u — no truncation.
+    """
+    f_lo = 0.02
+    poles = np.linalg.eigvals(vehicle.A)
+    fd = np.abs(poles.imag) / (2 * np.pi)
+    f_hi = max(100.0, 3.0 * float(fd.max(initial=0.0)))
+    n_dec = math.log10(f_hi / f_lo)
+    edges = [np.logspace(math.log10(f_lo), math.log10(f_hi), int(panels_per_decade * n_dec) + 1)]
+    ratio = 10 ** (1 / panels_per_decade)
+    for lam in poles[poles.imag > 0]:
+        f0 = lam.imag / (2 * np.pi)
+        hw = -lam.real / (2 * np.pi)
+        if f0 < f_lo or f0 > f_hi or hw > f0 * (ratio - 1):
+            continue
+        steps = hw * 2.0 ** np.arange(-1, 7)
+        edges.append(np.concatenate([[f0], f0 + steps, f0 - steps]))
+    tau = max(vehicle.params.wheelset_delays(speed_m_s))
+    edges = np.unique(np.clip(np.concatenate(edges), f_lo, f_hi))
+    # Split panels that are wider than half a delay-oscillation period (up to 60 Hz).
+    max_width = 0.5 / tau
+    widths = np.diff(edges)
+    n_split = np.where(edges[:-1] < 60.0, np.ceil(widths / max_width), 1).astype(int)
+    fine = [
+        np.linspace(a, b, k + 1)[:-1]
+        for a, b, k in zip(edges[:-1], edges[1:], n_split, strict=True)
+    ]
+    edges = np.concatenate([*fine, [f_hi]])
+    nodes, weights = _gauss_panels(edges)
+    # Low end and mapped tail.
+    n0, w0 = _gauss_panels(np.array([0.0, f_lo]))
+    u, wu = _gauss_panels(np.linspace(0.0, 1.0, 5))
+    return (
+        np.concatenate([n0, nodes, f_hi / u]),
+        np.concatenate([w0, weights, wu * f_hi / u**2]),
+    )
+
+
+def _weighted_variance(
+    response: _ModalResponse,
+    spectrum: TrackSpectrum,
+    V: float,
+    delays: NDArray[np.float64],
+    f: NDArray[np.float64],
+    w: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """a_w² = Σ w_k B(f_k)² |H(f_k)|² S_f(f_k) per position."""
+    H = response(2.0 * np.pi * f, delays)
+    g = w * sperling_weighting(f) ** 2 * spectrum.psd_hz(f, V)
+    return g @ (H.real**2 + H.imag**2)
+
+
+def weighted_rms(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    positions: ArrayLike,
+    track: str | TrackSpectrum = "german_high",
+) -> NDArray[np.float64]:
+    """RMS a_w [m/s²] of the Sperling-weighted carbody acceleration by the frequency method."""
+    params = _check_params(params)
+    V = check_speed_kmh(speed_kmh)
+    spectrum = get_spectrum(track)
+    vehicle = VerticalVehicle(params)
+    x = _check_positions(vehicle, positions)
+    f, w = quadrature_grid(vehicle, V)
+    delays = np.asarray(params.wheelset_delays(V))
+    return np.sqrt(_weighted_variance(_ModalResponse(vehicle, x), spectrum, V, delays, f, w))
+
+
+def sperling(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    positions: ArrayLike,
+    track: str | TrackSpectrum = "german_high",
+    method: str = "frequency",
+) -> NDArray[np.float64]:
+    """Sperling index W_z = 4.42 a_w^0.3 of carbody vertical acceleration at each position.
+
+    Parameters
+    ----------
+    params : VehicleParameters or None
+        Vehicle (defaults when None).
+    speed_kmh : float
+        Running speed V [km/h], > 0.
+    positions : array_like
+        Carbody positions x [m from the leading end], 0 ≤ x ≤ L.
+    track : str or TrackSpectrum
+        Track spectrum, default the German high-speed spectrum, high disturbance.
+    method : {"frequency", "covariance"}
+        ``"frequency"``: exact delays, Gauss quadrature (the reference, < 0.01 % from a dense
+        reference). ``"covariance"``: the paper's Lyapunov method with Padé-cascade delays
+        sized to agree with ``"frequency"`` to 0.1 %.
+
+    Returns
+    -------
+    ndarray, shape (n_pos,)
+        W_z [-].
+    """
+    _check_method(method)
+    if method == "frequency":
+        a_w = weighted_rms(params, speed_kmh, positions, track)
+    else:  # the covariance method lands in the next commit
+        raise NotImplementedError("method = 'covariance' is not available yet")
+    return np.asarray(sperling_from_rms(a_w), dtype=float)
+
+
+def sperling_reference(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    positions: ArrayLike,
+    track: str | TrackSpectrum = "german_high",
+    n_points: int = 200_001,
+    f_max: float = 200.0,
+) -> NDArray[np.float64]:
+    """Dense reference W_z: composite Simpson rule on ``n_points`` uniform frequencies.
+
+    Independent of :func:`quadrature_grid` (only the integrand is shared). The spacing
+    f_max/(n_points − 1) = 1 mHz by default resolves the narrowest peak of the default and
+    the ξ = 0 vehicles (half-width ≥ 20 mHz). Above f_max the integrand falls as f⁻⁶; the tail
+    is added as g(f_max) f_max/5. Used by the benchmark and the accuracy tests.
+    """
+    params = _check_params(params)
+    V = check_speed_kmh(speed_kmh)
+    spectrum = get_spectrum(track)
+    vehicle = VerticalVehicle(params)
+    x = _check_positions(vehicle, positions)
+    if n_points < 20_001 or n_points % 2 == 0:
+        raise ValueError(f"n_points = {n_points!r}: need an odd number ≥ 20001")
+    response = _ModalResponse(vehicle, x)
+    delays = np.asarray(params.wheelset_delays(V))
+    total = np.zeros(x.size)
+    f_all = np.linspace(0.0, f_max, n_points)
+    h = f_all[1] - f_all[0]
+    simpson = np.ones(n_points)
+    simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+    simpson *= h / 3.0
+    for sl in np.array_split(np.arange(n_points), max(1, n_points // 20_000)):
+        total += _weighted_variance(response, spectrum, V, delays, f_all[sl], simpson[sl])
+    tail = _weighted_variance(response, spectrum, V, delays, f_all[-1:], np.ones(1))
+    total += tail * f_max / 5.0
+    return np.asarray(sperling_from_rms(np.sqrt(total)), dtype=float)
+
+
+# ---------------------------------------------------------------------------- sweeps
+def sweep(
+    params: VehicleParameters | None,
+    speed_kmh: float | Sequence[float],
+    positions: ArrayLike,
+    *,
+    track: str | TrackSpectrum = "german_high",
+    method: str = "frequency",
+    **fields: Sequence,
+) -> NDArray[np.float64]:
+    """W_z over a grid of speeds and parameter values.
+
+    Parameters
+    ----------
+    params : VehicleParameters or None
+        Base vehicle.
+    speed_kmh : float or sequence of float
+        One speed or a sequence of speeds [km/h].
+    positions : array_like
+        Carbody positions [m].
+    track, method
+        As :func:`sperling`.
+    **fields : sequence
+        Parameter sweeps by field name, e.g. ``primary_damping=[20e3, 40e3]``. The special
+        names ``bending_frequency`` and ``bending_damping`` set the *first* bending mode's
+        f_1 [Hz] and ξ_1 [-] (the paper's sweeps); the higher modes are left unchanged.
+
+    Returns
+    -------
+    ndarray, shape (n_speed, n_field1, n_field2, ..., n_pos)
+        W_z; axes in the order speed, then ``fields`` in keyword order, then position.
+    """
+    base = _check_params(params)
+    speeds = np.atleast_1d(np.asarray(speed_kmh, dtype=float))
+    names = list(fields)
+    values = [list(np.atleast_1d(fields[k])) for k in names]
+    for k, vals in zip(names, values, strict=True):
+        if len(vals) == 0:
+            raise ValueError(f"{k}: sweep values must be a non-empty sequence")
+    shape = (speeds.size, *(len(v) for v in values))
+    x = np.atleast_1d(np.asarray(positions, dtype=float))
+    out = np.empty((*shape, x.size))
+    for idx in np.ndindex(*shape):
+        p = base
+        for k, vals, i in zip(names, values, idx[1:], strict=True):
+            p = with_field(p, k, vals[i])
+        out[idx] = sperling(p, float(speeds[idx[0]]), x, track=track, method=method)
+    return out
+
+
+def with_field(params: VehicleParameters, name: str, value: float) -> VehicleParameters:
+    """``params`` with one field changed; ``bending_frequency``/``bending_damping`` address
+    f_1 [Hz] and ξ_1 [-] of the first bending mode (higher modes unchanged)."""
+    if name in ("bending_frequency", "bending_damping"):
+        attr = "bending_frequencies" if name == "bending_frequency" else "bending_damping_ratios"
+        current = getattr(params, attr)
+        if not current:
+            raise ValueError(f"{name}: the vehicle is rigid (no bending modes) so it has no f_1")
+        return params.replace(**{attr: (float(value), *current[1:])})
+    if name not in params.to_dict():
+        raise ValueError(f"{name!r}: not a VehicleParameters field")
+    return params.replace(**{name: value})

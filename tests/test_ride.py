@@ -1,0 +1,133 @@
+import numpy as np
+import pytest
+
+from fmu_carbody.model import VerticalVehicle
+from fmu_carbody.parameters import VehicleParameters
+from fmu_carbody.ride import (
+    acceleration_psd,
+    frequency_response,
+    sperling,
+    sperling_reference,
+    sweep,
+)
+from fmu_carbody.track import GERMAN_HIGH, GERMAN_LOW
+
+POSITIONS = [0.0, 3.5, 12.25, 21.0, 24.5]
+RIGID = VehicleParameters(bending_frequencies=(), bending_damping_ratios=())
+RESONANT = VehicleParameters().replace(
+    bending_frequencies=(6.0, 27.57), bending_damping_ratios=(0.0, 0.02)
+)
+
+
+def _direct_response(params, speed_kmh, x, f):
+    """H from (−ω² M + jω C + K) Y = (D_w + jω D_dw) e, acc = −ω² a(x)ᵀ Y (DESIGN.md §5)."""
+    veh = VerticalVehicle(params)
+    tau = np.asarray(params.wheelset_delays(speed_kmh / 3.6))
+    rows = veh.carbody_point(np.asarray(x))
+    out = []
+    for fk in f:
+        w = 2 * np.pi * fk
+        e = np.exp(-1j * w * tau)
+        Y = np.linalg.solve(
+            -(w**2) * veh.M + 1j * w * veh.C + veh.K, (veh.D_w + 1j * w * veh.D_dw) @ e
+        )
+        out.append(-(w**2) * rows @ Y)
+    return np.array(out)
+
+
+@pytest.mark.parametrize(
+    "params", [VehicleParameters(), RIGID, RESONANT], ids=["default", "rigid", "resonant"]
+)
+def test_frequency_response_equals_direct_solve(params):
+    f = np.array([0.3, 0.9, 2.0, 6.0, 6.2, 10.0, 27.0, 60.0])
+    H = frequency_response(params, 200.0, POSITIONS, f)
+    assert H.shape == (f.size, len(POSITIONS))
+    np.testing.assert_allclose(
+        H, _direct_response(params, 200.0, POSITIONS, f), rtol=1e-9, atol=1e-12
+    )
+
+
+def test_quasi_static_body_follows_track():
+    # At f → 0 the whole vehicle follows the track rigidly: |acc| = ω² |z_w| (phase lags of
+    # order ωτ vanish with f).
+    f = np.array([1e-3])
+    H = frequency_response(None, 200.0, POSITIONS, f)
+    np.testing.assert_allclose(np.abs(H) / (2 * np.pi * f[0]) ** 2, 1.0, rtol=1e-4)
+
+
+def test_acceleration_psd_is_response_squared_times_track():
+    f = np.linspace(0.5, 30, 25)
+    S = acceleration_psd(None, 160.0, [12.25, 3.5], f, track="german_low")
+    H = frequency_response(None, 160.0, [12.25, 3.5], f)
+    np.testing.assert_allclose(
+        S, np.abs(H) ** 2 * GERMAN_LOW.psd_hz(f, 160 / 3.6)[:, None], rtol=1e-12
+    )
+
+
+def test_cross_check_values_of_design():
+    # DESIGN.md §5: independent frequency-domain computation, 200 km/h, German high, to 0.5 %.
+    wz = sperling(None, 200.0, POSITIONS)
+    np.testing.assert_allclose(wz, [2.455, 2.237, 2.001, 2.468, 2.657], rtol=5e-3)
+    assert sperling(RIGID, 200.0, [12.25])[0] == pytest.approx(1.957, rel=5e-3)
+
+
+@pytest.mark.parametrize(
+    ("params", "speed"),
+    [
+        (VehicleParameters(), 200.0),
+        (RIGID, 200.0),
+        (RESONANT, 200.0),
+        (VehicleParameters(), 120.0),
+        (VehicleParameters(), 350.0),
+    ],
+    ids=["default", "rigid", "resonant", "120", "350"],
+)
+def test_frequency_method_matches_dense_reference(params, speed):
+    # The Gauss panel quadrature against 200 001-point Simpson: far inside 0.1 %.
+    wz = sperling(params, speed, POSITIONS)
+    ref = sperling_reference(params, speed, POSITIONS)
+    np.testing.assert_allclose(wz, ref, rtol=1e-5)
+
+
+def test_higher_track_level_scales_index():
+    # a_w ∝ √A_v, so W_z ratio = (A_high/A_low)^0.15.
+    hi = sperling(None, 200.0, POSITIONS, track=GERMAN_HIGH)
+    lo = sperling(None, 200.0, POSITIONS, track="german_low")
+    np.testing.assert_allclose(hi / lo, (1.080e-6 / 4.032e-7) ** 0.15, rtol=1e-12)
+
+
+def test_sweep_matches_single_calls():
+    out = sweep(
+        None, [160.0, 250.0], [12.25], bending_frequency=[8.0, 12.0], primary_damping=[30e3]
+    )
+    assert out.shape == (2, 2, 1, 1)
+    p = VehicleParameters().replace(
+        bending_frequencies=(12.0, VehicleParameters().bending_frequencies[1]), primary_damping=30e3
+    )
+    assert out[1, 1, 0, 0] == pytest.approx(sperling(p, 250.0, [12.25])[0], rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"speed_kmh": 0.0}, "speed_kmh = 0.0"),
+        ({"speed_kmh": float("inf")}, "speed_kmh = inf"),
+        ({"positions": [30.0]}, "outside the carbody"),
+        ({"positions": []}, "non-empty"),
+        ({"track": "fra6"}, "track = 'fra6'"),
+        ({"method": "montecarlo"}, "method = 'montecarlo'"),
+    ],
+)
+def test_sperling_rejects_bad_input(kwargs, match):
+    args = {"params": None, "speed_kmh": 200.0, "positions": POSITIONS, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        sperling(**args)
+
+
+def test_response_rejects_bad_frequencies():
+    with pytest.raises(ValueError, match="non-empty"):
+        frequency_response(None, 200.0, [0.0], [])
+    with pytest.raises(ValueError, match="nan"):
+        acceleration_psd(None, 200.0, [0.0], [1.0, float("nan")])
+    with pytest.raises(ValueError, match="bending_frequency"):
+        sweep(RIGID, 200.0, [0.0], bending_frequency=[6.0])
