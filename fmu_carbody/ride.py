@@ -120,8 +120,12 @@ class _ModalResponse:
             self.A, self.Bz, self.Bdz, self.C = A, Bz, Bdz, C.astype(complex)
 
     def __call__(self, omega: NDArray[np.float64], delays: NDArray[np.float64]) -> NDArray:
+        """H(jω), shape (n_freq, n_pos), for the wheelset delays τ_j [s]."""
+        return self._response(omega, np.exp(-1j * omega[:, None] * delays[None, :]))
+
+    def _response(self, omega: NDArray[np.float64], e: NDArray) -> NDArray:
+        """Response to wheelset inputs of complex amplitudes e (n_freq, 4)."""
         jw = 1j * omega[:, None]
-        e = np.exp(-jw * delays[None, :])  # (n_freq, 4)
         if self.modal:
             u = (e @ self.Bz.T + jw * (e @ self.Bdz.T)) / (jw - self.lam[None, :])
             H = u @ self.C.T
@@ -131,6 +135,17 @@ class _ModalResponse:
             x = np.linalg.solve(jw[:, :, None] * np.eye(n) - self.A, rhs)[:, :, 0]
             H = x @ self.C.T
         return H + e @ self.Dz.T + jw * (e @ self.Ddz.T)
+
+    def per_wheelset_bound(self, omega: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Σ_j |H_j(ω)| over the four wheelsets alone, shape (n_freq, n_pos): a bound of |H|
+        for any delays."""
+        total = np.zeros((omega.size, self.C.shape[0]))
+        for j in range(_N_TRACK_INPUTS):
+            unit = np.zeros(_N_TRACK_INPUTS)
+            unit[j] = 1.0
+            # An "infinite" delay is not needed: H_j is the response with e = unit vector.
+            total += np.abs(self._response(omega, np.broadcast_to(unit, (omega.size, 4))))
+        return total
 
 
 def frequency_response(
@@ -279,21 +294,44 @@ def _weighted_variance(
     return g @ (H.real**2 + H.imag**2)
 
 
+class _Problem:
+    """Validated inputs of one ride computation and the shared frequency-domain evaluator."""
+
+    def __init__(self, params, speed_kmh, positions, track) -> None:
+        self.params = _check_params(params)
+        self.V = check_speed_kmh(speed_kmh)
+        self.spectrum = get_spectrum(track)
+        self.vehicle = VerticalVehicle(self.params)
+        self.x = _check_positions(self.vehicle, positions)
+        self.delays = np.asarray(self.params.wheelset_delays(self.V))
+        self.response = _ModalResponse(self.vehicle, self.x)
+
+    def variance(self, f: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+        return _weighted_variance(self.response, self.spectrum, self.V, self.delays, f, w)
+
+
 def weighted_rms(
     params: VehicleParameters | None,
     speed_kmh: float,
     positions: ArrayLike,
     track: str | TrackSpectrum = "german_high",
+    method: str = "frequency",
 ) -> NDArray[np.float64]:
-    """RMS a_w [m/s²] of the Sperling-weighted carbody acceleration by the frequency method."""
-    params = _check_params(params)
-    V = check_speed_kmh(speed_kmh)
-    spectrum = get_spectrum(track)
-    vehicle = VerticalVehicle(params)
-    x = _check_positions(vehicle, positions)
-    f, w = quadrature_grid(vehicle, V)
-    delays = np.asarray(params.wheelset_delays(V))
-    return np.sqrt(_weighted_variance(_ModalResponse(vehicle, x), spectrum, V, delays, f, w))
+    """RMS a_w [m/s²] of the Sperling-weighted carbody acceleration at each position.
+
+    Parameters as :func:`sperling`.
+    """
+    _check_method(method)
+    prob = _Problem(params, speed_kmh, positions, track)
+    if method == "frequency":
+        var = prob.variance(*quadrature_grid(prob.vehicle, prob.V))
+    else:
+        from .covariance import weighted_variance_covariance
+
+        var = weighted_variance_covariance(
+            prob.vehicle, prob.spectrum, prob.V, prob.x, prob.response
+        )
+    return np.sqrt(var)
 
 
 def sperling(
@@ -325,11 +363,7 @@ def sperling(
     ndarray, shape (n_pos,)
         W_z [-].
     """
-    _check_method(method)
-    if method == "frequency":
-        a_w = weighted_rms(params, speed_kmh, positions, track)
-    else:  # the covariance method lands in the next commit
-        raise NotImplementedError("method = 'covariance' is not available yet")
+    a_w = weighted_rms(params, speed_kmh, positions, track, method)
     return np.asarray(sperling_from_rms(a_w), dtype=float)
 
 
@@ -348,24 +382,18 @@ def sperling_reference(
     the ξ = 0 vehicles (half-width ≥ 20 mHz). Above f_max the integrand falls as f⁻⁶; the tail
     is added as g(f_max) f_max/5. Used by the benchmark and the accuracy tests.
     """
-    params = _check_params(params)
-    V = check_speed_kmh(speed_kmh)
-    spectrum = get_spectrum(track)
-    vehicle = VerticalVehicle(params)
-    x = _check_positions(vehicle, positions)
+    prob = _Problem(params, speed_kmh, positions, track)
     if n_points < 20_001 or n_points % 2 == 0:
         raise ValueError(f"n_points = {n_points!r}: need an odd number ≥ 20001")
-    response = _ModalResponse(vehicle, x)
-    delays = np.asarray(params.wheelset_delays(V))
-    total = np.zeros(x.size)
+    total = np.zeros(prob.x.size)
     f_all = np.linspace(0.0, f_max, n_points)
     h = f_all[1] - f_all[0]
     simpson = np.ones(n_points)
     simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
     simpson *= h / 3.0
     for sl in np.array_split(np.arange(n_points), max(1, n_points // 20_000)):
-        total += _weighted_variance(response, spectrum, V, delays, f_all[sl], simpson[sl])
-    tail = _weighted_variance(response, spectrum, V, delays, f_all[-1:], np.ones(1))
+        total += prob.variance(f_all[sl], simpson[sl])
+    tail = prob.variance(f_all[-1:], np.ones(1))
     total += tail * f_max / 5.0
     return np.asarray(sperling_from_rms(np.sqrt(total)), dtype=float)
 

@@ -17,6 +17,15 @@ RIGID = VehicleParameters(bending_frequencies=(), bending_damping_ratios=())
 RESONANT = VehicleParameters().replace(
     bending_frequencies=(6.0, 27.57), bending_damping_ratios=(0.0, 0.02)
 )
+# The issue's agreement cases: default, rigid, resonant (f_1 = 6 Hz, ξ = 0), 120 and 350 km/h.
+ISSUE_CASES = [
+    (VehicleParameters(), 200.0),
+    (RIGID, 200.0),
+    (RESONANT, 200.0),
+    (VehicleParameters(), 120.0),
+    (VehicleParameters(), 350.0),
+]
+ISSUE_IDS = ["default", "rigid", "resonant", "120", "350"]
 
 
 def _direct_response(params, speed_kmh, x, f):
@@ -71,17 +80,7 @@ def test_cross_check_values_of_design():
     assert sperling(RIGID, 200.0, [12.25])[0] == pytest.approx(1.957, rel=5e-3)
 
 
-@pytest.mark.parametrize(
-    ("params", "speed"),
-    [
-        (VehicleParameters(), 200.0),
-        (RIGID, 200.0),
-        (RESONANT, 200.0),
-        (VehicleParameters(), 120.0),
-        (VehicleParameters(), 350.0),
-    ],
-    ids=["default", "rigid", "resonant", "120", "350"],
-)
+@pytest.mark.parametrize(("params", "speed"), ISSUE_CASES, ids=ISSUE_IDS)
 def test_frequency_method_matches_dense_reference(params, speed):
     # The Gauss panel quadrature against 200 001-point Simpson: far inside 0.1 %.
     wz = sperling(params, speed, POSITIONS)
@@ -131,3 +130,22 @@ def test_response_rejects_bad_frequencies():
         acceleration_psd(None, 200.0, [0.0], [1.0, float("nan")])
     with pytest.raises(ValueError, match="bending_frequency"):
         sweep(RIGID, 200.0, [0.0], bending_frequency=[6.0])
+
+
+@pytest.mark.parametrize(("params", "speed"), ISSUE_CASES, ids=ISSUE_IDS)
+def test_covariance_agrees_with_frequency(params, speed):
+    # The issue's requirement: 0.1 % on W_z.
+    freq = sperling(params, speed, POSITIONS, method="frequency")
+    cov = sperling(params, speed, POSITIONS, method="covariance")
+    np.testing.assert_allclose(cov, freq, rtol=1e-3)
+
+
+@pytest.mark.parametrize("speed", [60.0, 160.0, 300.0, 400.0])
+@pytest.mark.parametrize(("f1", "xi"), [(5.0, 0.0), (7.0, 0.015), (12.0, 0.05)])
+def test_covariance_agrees_over_sweep(speed, f1, xi):
+    # Automatic delay sizing must hold across the paper's sweep ranges, not only at 200 km/h.
+    p = VehicleParameters().replace(
+        bending_frequencies=(f1, 27.57), bending_damping_ratios=(xi, 0.02)
+    )
+    freq = sperling(p, speed, POSITIONS)
+    np.testing.assert_allclose(sperling(p, speed, POSITIONS, method="covariance"), freq, rtol=1e-3)

@@ -1,0 +1,206 @@
+"""Covariance method for the weighted carbody acceleration (the paper's method, DESIGN.md §5).
+
+One augmented linear system is driven by white noise w of intensity q = π (DESIGN.md §3.2):
+
+    w ─► track shaping filter G_v ─► z_1, ż_1
+         z_2 = D(2l_w) z_1,  z_3 = D(2l_b) z_1,  z_4 = D(2l_w) z_3   (Padé cascades)
+         vehicle (z_w, ż_w) ─► carbody accelerations at the positions
+         one perception filter G_s per position ─► weighted accelerations a_w
+
+and one Lyapunov equation A P + P Aᵀ + q B Bᵀ = 0 gives every a_w² = c P cᵀ at once.
+
+The two distinct delays are 2l_w/V and 2l_b/V; z_4 = D(2l_w) D(2l_b) z_1 reuses the short
+delay so that only one long cascade is needed (DESIGN.md §5 writes z_4 = D(2l_b) z_2, the
+same transfer function with a second long cascade).
+
+Delay approximations are chosen from the bandwidth: ω_max is where the integrand envelope
+B² S_f (Σ_j |H_j|)² — an upper bound of the weighted PSD whatever the delays — has fallen so
+far that the part above it holds less than TAIL_FRACTION = 1e-3 of the total; each cascade
+then keeps its phase error below PHASE_TOL = 0.01 rad up to ω_max. The Padé sections are
+all-pass, so above ω_max only the interference between wheelsets is approximate, on at most
+1e-3 of the power. Over speeds 30–400 km/h, f_1 = 4–14 Hz and ξ_1 = 0–5 % this gives
+W_z within 1.2e-4 (relative) of the exact-delay frequency method, against the 1e-3 target
+(tests/test_ride.py, benchmarks/bench_ride.py), with 53–85 states at 120–400 km/h.
+
+Every signal is a row vector over the augmented state (none has white-noise feedthrough:
+the shaping filter is strictly proper and C_v B_v = 0), so the derivative of a delayed signal
+is another row: for ξ̇ = A_d ξ + B_d z, y = C_d ξ + D_d z one has
+ẏ = C_d A_d ξ + C_d B_d z + D_d ż.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from .comfort import perception_filter, sperling_weighting
+from .delays import DelayApproximation, pade_cascade
+from .model import VerticalVehicle
+from .track import TrackSpectrum
+from .track.spectra import WHITE_NOISE_INTENSITY
+
+__all__ = ["AugmentedSystem", "bandwidth", "build_augmented", "weighted_variance_covariance"]
+
+#: Part of the integrand envelope allowed above the delay bandwidth (see module notes).
+TAIL_FRACTION = 1e-3
+#: Phase error allowed on each delay approximation below the bandwidth [rad].
+PHASE_TOL = 1e-2
+
+
+class AugmentedSystem:
+    """ẋ = A x + B w, a_w = C x: the full track–delay–vehicle–perception system.
+
+    Attributes
+    ----------
+    A, B, C : ndarray
+        Augmented matrices (C has one row per position).
+    delays : list of DelayApproximation
+        The wheelbase and bogie-spacing cascades.
+    omega_max : float
+        Bandwidth used to size them [rad/s].
+    """
+
+    def __init__(self, A, B, C, delays, omega_max):
+        self.A, self.B, self.C = A, B, C
+        self.delays = delays
+        self.omega_max = omega_max
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    def state_covariance(self, balance: bool = True) -> NDArray[np.float64]:
+        """Stationary state covariance P from one Lyapunov solve, A P + P Aᵀ + π B Bᵀ = 0.
+
+        With ``balance`` the system is first scaled by the diagonal similarity T of
+        :func:`scipy.linalg.matrix_balance` (Ã = T⁻¹ A T, B̃ = T⁻¹ B, P = T P̃ T), which
+        equalises the very different magnitudes of track displacement (mm), velocities and
+        filter states; unbalanced, the relative error of the track variance alone is ~1e-7,
+        balanced ~1e-12 (tests/test_covariance.py).
+        """
+        A, B = self.A, self.B
+        s = np.ones(A.shape[0])
+        if balance:
+            _, (s, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+            A = A * (1.0 / s)[:, None] * s[None, :]
+            B = B / s[:, None]
+        P = scipy.linalg.solve_continuous_lyapunov(A, -WHITE_NOISE_INTENSITY * (B @ B.T))
+        return s[:, None] * P * s[None, :]
+
+    def variance(self, balance: bool = True) -> NDArray[np.float64]:
+        """a_w² [(m/s²)²] per position, c P cᵀ."""
+        P = self.state_covariance(balance)
+        return np.einsum("ij,jk,ik->i", self.C, P, self.C)
+
+
+def bandwidth(
+    vehicle: VerticalVehicle, spectrum: TrackSpectrum, speed_m_s: float, response
+) -> float:
+    """ω_max [rad/s]: the integrand envelope above it holds < TAIL_FRACTION of its total.
+
+    ``response`` is the frequency-domain evaluator of :mod:`fmu_carbody.ride`; the envelope
+    uses Σ_j |H_j| (each wheelset alone), a bound that does not depend on the delays.
+    """
+    f = np.logspace(-2, math.log10(max(200.0, 4.0 * _max_mode_hz(vehicle))), 400)
+    envelope = response.per_wheelset_bound(2 * np.pi * f)  # (n_f, n_pos)
+    g = (sperling_weighting(f) ** 2 * spectrum.psd_hz(f, speed_m_s))[:, None] * envelope**2
+    # Cumulative trapezoid from the top: the smallest f with tail < fraction · total.
+    seg = 0.5 * (g[1:] + g[:-1]) * np.diff(f)[:, None]
+    tail = np.cumsum(seg[::-1], axis=0)[::-1]
+    ok = np.all(tail <= TAIL_FRACTION * tail[0], axis=1)
+    k = int(np.argmax(ok)) if ok.any() else len(f) - 1
+    return 2.0 * np.pi * float(f[k])
+
+
+def _max_mode_hz(vehicle: VerticalVehicle) -> float:
+    return float(np.abs(np.linalg.eigvals(vehicle.A).imag).max(initial=0.0) / (2 * np.pi))
+
+
+def build_augmented(
+    vehicle: VerticalVehicle,
+    spectrum: TrackSpectrum,
+    speed_m_s: float,
+    positions: NDArray[np.float64],
+    omega_max: float,
+    phase_tol: float = PHASE_TOL,
+) -> AugmentedSystem:
+    """Assemble the augmented system (module notes) with delays sized for ``omega_max``."""
+    shaping = spectrum.shaping_filter(speed_m_s)
+    if shaping is None:
+        raise ValueError(
+            f"track = {spectrum.name!r}: the covariance method needs a spectrum with a rational "
+            "shaping filter; use method='frequency'"
+        )
+    if np.any(shaping.D) or np.any(shaping.C @ shaping.B):
+        raise ValueError(
+            f"track = {spectrum.name!r}: shaping filter must have relative degree ≥ 2 "
+            "(z and ż without white-noise feedthrough)"
+        )
+    p = vehicle.params
+    tau_w = 2.0 * p.half_wheelbase / speed_m_s
+    tau_b = 2.0 * p.bogie_half_spacing / speed_m_s
+    d_w = pade_cascade(tau_w, omega_max, phase_tol)
+    d_b = pade_cascade(tau_b, omega_max, phase_tol)
+
+    Ps = perception_filter()
+    npos = positions.size
+    # Diagonal blocks in signal-flow order: shaping, z_2 delay, z_3 delay, z_4 delay,
+    # vehicle, one perception filter per position. Couplings are added below.
+    blocks = [shaping.A, d_w.A, d_b.A, d_w.A, vehicle.A] + [Ps.A] * npos
+    offsets = np.concatenate([[0], np.cumsum([blk.shape[0] for blk in blocks])])
+    n_total = int(offsets[-1])
+    i_v, i_w, i_b, i_w2, i_veh = (int(o) for o in offsets[:5])
+    i_s = [int(o) for o in offsets[5:-1]]
+    A = scipy.linalg.block_diag(*blocks)
+    B = np.zeros((n_total, 1))
+    B[i_v : i_v + shaping.A.shape[0]] = shaping.B
+
+    def row(offset: int, r: NDArray) -> NDArray:
+        """Local output rows r of the block at ``offset`` as rows over the full state."""
+        out = np.zeros((r.shape[0], n_total))
+        out[:, offset : offset + r.shape[1]] = r
+        return out
+
+    z1 = row(i_v, shaping.C)
+    dz1 = row(i_v, shaping.C @ shaping.A)
+
+    def delay(d: DelayApproximation, offset: int, z: NDArray, dz: NDArray):
+        n = d.n_states
+        A[offset : offset + n] += d.B @ z
+        y = row(offset, d.C) + d.D[0, 0] * z
+        dy = row(offset, d.C @ d.A) + (d.C @ d.B)[0, 0] * z + d.D[0, 0] * dz
+        return y, dy
+
+    z2, dz2 = delay(d_w, i_w, z1, dz1)
+    z3, dz3 = delay(d_b, i_b, z1, dz1)
+    z4, dz4 = delay(d_w, i_w2, z3, dz3)
+    zw = np.vstack([z1, z2, z3, z4])
+    dzw = np.vstack([dz1, dz2, dz3, dz4])
+
+    nveh = vehicle.A.shape[0]
+    Bz = vehicle.B[:, :4]
+    Bdz = vehicle.B[:, 4:8]
+    A[i_veh : i_veh + nveh] += Bz @ zw + Bdz @ dzw
+    Cacc, Dacc = vehicle.carbody_acceleration(positions)
+    acc = row(i_veh, Cacc) + Dacc[:, :4] @ zw + Dacc[:, 4:8] @ dzw
+    C = np.zeros((npos, n_total))
+    for k, off in enumerate(i_s):
+        A[off : off + 3] += Ps.B @ acc[k : k + 1]
+        C[k] = row(off, Ps.C)[0] + Ps.D[0, 0] * acc[k]
+    return AugmentedSystem(A, B, C, [d_w, d_b], omega_max)
+
+
+def weighted_variance_covariance(
+    vehicle: VerticalVehicle,
+    spectrum: TrackSpectrum,
+    speed_m_s: float,
+    positions: NDArray[np.float64],
+    response,
+) -> NDArray[np.float64]:
+    """a_w² per position by the covariance method, delays sized automatically."""
+    omega_max = bandwidth(vehicle, spectrum, speed_m_s, response)
+    system = build_augmented(vehicle, spectrum, speed_m_s, positions, omega_max)
+    return system.variance()
