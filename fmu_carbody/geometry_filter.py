@@ -46,49 +46,55 @@ def _check_order(n: int, minimum: int) -> int:
     return int(n)
 
 
+def _factors(freq_hz: ArrayLike, speed_kmh: float, params: VehicleParameters | None):
+    """cos(2π l_w f/V) and the bogie-spacing phase 2π l_b f/V."""
+    lw, lb, V = _geometry(params, speed_kmh)
+    f = np.asarray(freq_hz, dtype=float)
+    return np.cos(2 * np.pi * lw * f / V), 2 * np.pi * lb * f / V
+
+
 def bounce_gain(
     freq_hz: ArrayLike, speed_kmh: float, params: VehicleParameters | None = None
 ) -> NDArray[np.float64]:
     """T_b(f) = cos(2π l_w f/V) cos(2π l_b f/V) [-] (eq. 33)."""
-    lw, lb, V = _geometry(params, speed_kmh)
-    f = np.asarray(freq_hz, dtype=float)
-    return np.cos(2 * np.pi * lw * f / V) * np.cos(2 * np.pi * lb * f / V)
+    wheelbase, phase = _factors(freq_hz, speed_kmh, params)
+    return wheelbase * np.cos(phase)
 
 
 def pitch_gain(
     freq_hz: ArrayLike, speed_kmh: float, params: VehicleParameters | None = None
 ) -> NDArray[np.float64]:
     """T_p(f) = cos(2π l_w f/V) sin(2π l_b f/V) [-] (eq. 34)."""
+    wheelbase, phase = _factors(freq_hz, speed_kmh, params)
+    return wheelbase * np.sin(phase)
+
+
+def _series(speed_kmh, params, n_max, first, spacing, step):
+    """step(n) V / spacing(l_w, l_b) for n = first..n_max [Hz]."""
     lw, lb, V = _geometry(params, speed_kmh)
-    f = np.asarray(freq_hz, dtype=float)
-    return np.cos(2 * np.pi * lw * f / V) * np.sin(2 * np.pi * lb * f / V)
+    n = np.arange(first, _check_order(n_max, first) + 1)
+    return step(n) * V / spacing(lw, lb)
 
 
 def wheelbase_null_frequencies(
     speed_kmh: float, n_max: int, params: VehicleParameters | None = None
 ) -> NDArray[np.float64]:
     """(2n+1) V/(4 l_w) for n = 0..n_max [Hz]: no bounce or pitch input (eq. 30)."""
-    lw, _, V = _geometry(params, speed_kmh)
-    n = np.arange(_check_order(n_max, 0) + 1)
-    return (2 * n + 1) * V / (4 * lw)
+    return _series(speed_kmh, params, n_max, 0, lambda lw, lb: 4 * lw, lambda n: 2 * n + 1)
 
 
 def bounce_null_frequencies(
     speed_kmh: float, n_max: int, params: VehicleParameters | None = None
 ) -> NDArray[np.float64]:
     """(2n+1) V/(4 l_b) for n = 0..n_max [Hz]: no bounce input (eq. 31)."""
-    _, lb, V = _geometry(params, speed_kmh)
-    n = np.arange(_check_order(n_max, 0) + 1)
-    return (2 * n + 1) * V / (4 * lb)
+    return _series(speed_kmh, params, n_max, 0, lambda lw, lb: 4 * lb, lambda n: 2 * n + 1)
 
 
 def pitch_null_frequencies(
     speed_kmh: float, n_max: int, params: VehicleParameters | None = None
 ) -> NDArray[np.float64]:
     """n V/(2 l_b) for n = 1..n_max [Hz]: no pitch input (eq. 32)."""
-    _, lb, V = _geometry(params, speed_kmh)
-    n = np.arange(1, _check_order(n_max, 1) + 1)
-    return n * V / (2 * lb)
+    return _series(speed_kmh, params, n_max, 1, lambda lw, lb: 2 * lb, lambda n: n)
 
 
 def resonant_frequency(
