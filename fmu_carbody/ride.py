@@ -23,6 +23,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from .comfort import sperling_from_rms, sperling_weighting
@@ -34,11 +35,13 @@ __all__ = [
     "METHODS",
     "acceleration_psd",
     "frequency_response",
+    "peak_bending_frequency",
     "quadrature_grid",
     "sperling",
     "sperling_reference",
     "sweep",
     "weighted_rms",
+    "with_field",
 ]
 
 METHODS = ("frequency", "covariance")
@@ -103,7 +106,9 @@ class _ModalResponse:
     ill-conditioned (a defective A) it falls back to batched linear solves.
     """
 
-    def __init__(self, vehicle: VerticalVehicle, positions: NDArray[np.float64]) -> None:
+    def __init__(
+        self, vehicle: VerticalVehicle, positions: NDArray[np.float64], modal: bool | None = None
+    ) -> None:
         C, D = vehicle.carbody_acceleration(positions)
         A = vehicle.A
         Bz = vehicle.B[:, :_N_TRACK_INPUTS]
@@ -111,12 +116,12 @@ class _ModalResponse:
         self.Dz = D[:, :_N_TRACK_INPUTS]
         self.Ddz = D[:, _N_TRACK_INPUTS : 2 * _N_TRACK_INPUTS]
         lam, V = np.linalg.eig(A)
-        self.modal = np.linalg.cond(V) < 1e8
+        self.modal = bool(np.linalg.cond(V) < 1e8) if modal is None else modal
         if self.modal:
             Vinv = np.linalg.inv(V)
             self.lam = lam
             self.Bz, self.Bdz, self.C = Vinv @ Bz, Vinv @ Bdz, C @ V
-        else:  # pragma: no cover - defective A does not occur for physical damping
+        else:  # near-defective A: batched linear solves instead
             self.A, self.Bz, self.Bdz, self.C = A, Bz, Bdz, C.astype(complex)
 
     def __call__(self, omega: NDArray[np.float64], delays: NDArray[np.float64]) -> NDArray:
@@ -125,16 +130,19 @@ class _ModalResponse:
 
     def _response(self, omega: NDArray[np.float64], e: NDArray) -> NDArray:
         """Response to wheelset inputs of complex amplitudes e (n_freq, 4)."""
+        # einsum, not @: multithreaded BLAS on these skinny products costs 3-6x more than it
+        # saves on a 2-core machine.
         jw = 1j * omega[:, None]
+        rhs = np.einsum("fj,kj->fk", e, self.Bz) + jw * np.einsum("fj,kj->fk", e, self.Bdz)
         if self.modal:
-            u = (e @ self.Bz.T + jw * (e @ self.Bdz.T)) / (jw - self.lam[None, :])
-            H = u @ self.C.T
-        else:  # pragma: no cover
+            H = np.einsum("fk,pk->fp", rhs / (jw - self.lam[None, :]), self.C)
+        else:
             n = self.A.shape[0]
-            rhs = (e @ self.Bz.T + jw * (e @ self.Bdz.T))[:, :, None]
-            x = np.linalg.solve(jw[:, :, None] * np.eye(n) - self.A, rhs)[:, :, 0]
-            H = x @ self.C.T
-        return H + e @ self.Dz.T + jw * (e @ self.Ddz.T)
+            x = np.linalg.solve(jw[:, :, None] * np.eye(n) - self.A, rhs[:, :, None])[:, :, 0]
+            H = np.einsum("fk,pk->fp", x, self.C)
+        if np.any(self.Dz) or np.any(self.Ddz):  # no track feedthrough for carbody points
+            H = H + np.einsum("fj,pj->fp", e, self.Dz) + jw * np.einsum("fj,pj->fp", e, self.Ddz)
+        return H
 
     def per_wheelset_bound(self, omega: NDArray[np.float64]) -> NDArray[np.float64]:
         """Σ_j |H_j(ω)| over the four wheelsets alone, shape (n_freq, n_pos): a bound of |H|
@@ -265,11 +273,11 @@ def quadrature_grid(
     max_width = 0.5 / tau
     widths = np.diff(edges)
     n_split = np.where(edges[:-1] < 60.0, np.ceil(widths / max_width), 1).astype(int)
-    fine = [
-        np.linspace(a, b, k + 1)[:-1]
-        for a, b, k in zip(edges[:-1], edges[1:], n_split, strict=True)
-    ]
-    edges = np.concatenate([*fine, [f_hi]])
+    # Panel i becomes n_split[i] equal sub-panels: edges a_i + (b_i − a_i) k / n_split[i].
+    start = np.repeat(edges[:-1], n_split)
+    step = np.repeat(widths / n_split, n_split)
+    k = np.arange(start.size) - np.repeat(np.cumsum(n_split) - n_split, n_split)
+    edges = np.concatenate([start + k * step, [f_hi]])
     nodes, weights = _gauss_panels(edges)
     # Low end and mapped tail.
     n0, w0 = _gauss_panels(np.array([0.0, f_lo]))
@@ -291,7 +299,7 @@ def _weighted_variance(
     """a_w² = Σ w_k B(f_k)² |H(f_k)|² S_f(f_k) per position."""
     H = response(2.0 * np.pi * f, delays)
     g = w * sperling_weighting(f) ** 2 * spectrum.psd_hz(f, V)
-    return g @ (H.real**2 + H.imag**2)
+    return np.einsum("f,fp->p", g, H.real**2 + H.imag**2)
 
 
 class _Problem:
@@ -460,3 +468,58 @@ def with_field(params: VehicleParameters, name: str, value: float) -> VehiclePar
     if name not in params.to_dict():
         raise ValueError(f"{name!r}: not a VehicleParameters field")
     return params.replace(**{name: value})
+
+
+def peak_bending_frequency(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    position: float,
+    f_range: tuple[float, float],
+    *,
+    damping: float | None = None,
+    track: str | TrackSpectrum = "german_high",
+    step_hz: float = 0.05,
+) -> tuple[float, float]:
+    """First bending frequency f_1 [Hz] in ``f_range`` that maximises W_z at ``position``.
+
+    A grid of spacing ``step_hz`` locates the largest W_z, then bounded scalar maximisation
+    refines it within ± one grid step (xatol 1e-4 Hz).
+
+    Parameters
+    ----------
+    params : VehicleParameters or None
+        Base vehicle (must have at least one bending mode).
+    speed_kmh, position, track
+        As :func:`sperling` (one position [m]).
+    f_range : (float, float)
+        Search interval of f_1 [Hz].
+    damping : float, optional
+        ξ_1 to use; the vehicle's own when None.
+
+    Returns
+    -------
+    (f_peak, wz_peak) : (float, float)
+        Frequency [Hz] and the index there.
+    """
+    base = _check_params(params)
+    if damping is not None:
+        base = with_field(base, "bending_damping", damping)
+    lo, hi = (float(v) for v in f_range)
+    if not (0.0 < lo < hi and math.isfinite(hi)):
+        raise ValueError(f"f_range = {f_range!r}: need 0 < low < high (Hz)")
+
+    def wz(f1: float) -> float:
+        return float(
+            sperling(with_field(base, "bending_frequency", f1), speed_kmh, [position], track)[0]
+        )
+
+    grid = np.linspace(lo, hi, max(3, round((hi - lo) / step_hz) + 1))
+    values = np.array([wz(f) for f in grid])
+    k = int(values.argmax())
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    res = scipy.optimize.minimize_scalar(
+        lambda f: -wz(f), bounds=(a, b), method="bounded", options={"xatol": 1e-4}
+    )
+    if -res.fun >= values[k]:
+        return float(res.x), float(-res.fun)
+    return float(grid[k]), float(values[k])

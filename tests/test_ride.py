@@ -149,3 +149,31 @@ def test_covariance_agrees_over_sweep(speed, f1, xi):
     )
     freq = sperling(p, speed, POSITIONS)
     np.testing.assert_allclose(sperling(p, speed, POSITIONS, method="covariance"), freq, rtol=1e-3)
+
+
+def test_modal_and_batched_solve_paths_agree():
+    # The batched-solve fallback (for a near-defective A) must give the modal result.
+    from fmu_carbody.ride import _ModalResponse
+
+    veh = VerticalVehicle(RESONANT)
+    x = np.array(POSITIONS)
+    w = 2 * np.pi * np.linspace(0.1, 40, 50)
+    tau = np.asarray(RESONANT.wheelset_delays(200 / 3.6))
+    modal = _ModalResponse(veh, x)
+    assert modal.modal
+    np.testing.assert_allclose(
+        _ModalResponse(veh, x, modal=False)(w, tau), modal(w, tau), rtol=1e-9
+    )
+
+
+def test_peak_bending_frequency_is_grid_maximum():
+    from fmu_carbody.ride import peak_bending_frequency, with_field
+
+    f_peak, w_peak = peak_bending_frequency(None, 200.0, 12.25, (5.0, 8.0), damping=0.0)
+    base = with_field(VehicleParameters(), "bending_damping", 0.0)
+    grid = np.linspace(5.0, 8.0, 61)
+    values = [sperling(with_field(base, "bending_frequency", f), 200.0, [12.25])[0] for f in grid]
+    assert w_peak >= max(values) - 1e-12
+    assert abs(f_peak - grid[int(np.argmax(values))]) <= 0.05
+    with pytest.raises(ValueError, match="f_range"):
+        peak_bending_frequency(None, 200.0, 12.25, (8.0, 5.0))
