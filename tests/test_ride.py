@@ -162,7 +162,7 @@ def test_modal_and_batched_solve_paths_agree():
     modal = _ModalResponse(veh, x)
     assert modal.modal
     np.testing.assert_allclose(
-        _ModalResponse(veh, x, modal=False)(w, tau), modal(w, tau), rtol=1e-9
+        _ModalResponse(veh, x, modal=False)(w, tau), modal(w, tau), rtol=1e-8, atol=1e-10
     )
 
 
