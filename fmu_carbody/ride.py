@@ -39,6 +39,7 @@ __all__ = [
     "quadrature_grid",
     "sperling",
     "sperling_reference",
+    "sperling_table",
     "sweep",
     "weighted_rms",
     "with_field",
@@ -523,3 +524,26 @@ def peak_bending_frequency(
     if -res.fun >= values[k]:
         return float(res.x), float(-res.fun)
     return float(grid[k]), float(values[k])
+
+
+def sperling_table(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    positions: ArrayLike,
+    track: str | TrackSpectrum = "german_high",
+    method: str = "frequency",
+) -> str:
+    """Text table of W_z per position with its rating label (the ``fmu-carbody ride`` output)."""
+    from .comfort import rating
+
+    x = np.atleast_1d(np.asarray(positions, dtype=float))
+    wz = sperling(params, speed_kmh, x, track, method)
+    name = get_spectrum(track).name
+    lines = [
+        f"Sperling index W_z, {float(speed_kmh):g} km/h, track {name}, method {method} "
+        "(RMS method: W_z = 4.42 a_w^0.3)",
+        f"{'x (m)':>8} {'W_z':>7}  rating",
+        "-" * 72,
+    ]
+    lines += [f"{xi:>8g} {w:>7.3f}  {rating(w)}" for xi, w in zip(x, wz, strict=True)]
+    return "\n".join(lines)

@@ -1,0 +1,534 @@
+"""Regenerate the source paper's figures and findings: ``fmu-carbody reproduce --out DIR``.
+
+Writes, for every figure of Zhou et al. (2009) that this model can produce (Figs 2–14 and
+16; Figs 1 and 15 are model sketches), a PNG and the CSV of the data behind it, and
+``DIR/REPORT.md`` with the DESIGN.md §5 cross-check and the table of the paper's eight
+findings (:mod:`fmu_carbody.claims`). All files are written atomically.
+
+The vehicle is the *reconstructed* parameter set (DESIGN.md §2.5), not the paper's lost
+Table 1; the speed is 200 km/h and the track the German high-speed "high" spectrum unless a
+figure says otherwise. Indices are by the exact-delay frequency method.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import claims as claims_mod
+from .comfort import rating
+from .geometry_filter import (
+    bounce_gain,
+    bounce_gain_maximum,
+    bounce_null_frequencies,
+    pitch_gain,
+    pitch_null_frequencies,
+    resonant_frequency,
+    wheelbase_null_frequencies,
+)
+from .parameters import VehicleParameters
+from .ride import acceleration_psd, sperling, with_field
+from .track import GERMAN_HIGH, GERMAN_LOW
+
+__all__ = ["Figure", "reproduce"]
+
+SPEED = 200.0
+CROSS_CHECK = {0.0: 2.455, 3.5: 2.237, 12.25: 2.001, 21.0: 2.468, 24.5: 2.657}
+RIGID_CENTRE = 1.957
+
+
+@dataclass
+class Figure:
+    """One reproduced figure: its data table and how to draw it."""
+
+    name: str
+    title: str
+    header: list[str]
+    rows: np.ndarray
+    draw: Callable  # draw(ax_or_fig, rows) -> None
+
+
+# ---------------------------------------------------------------------------- atomic files
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _write_csv(path: Path, header: Sequence[str], rows: np.ndarray) -> None:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for r in rows:
+        writer.writerow([f"{v:.8g}" for v in r])
+    _atomic_write_bytes(path, buf.getvalue().encode())
+
+
+def _write_png(path: Path, fig, dpi: int) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    _atomic_write_bytes(path, buf.getvalue())
+
+
+# ---------------------------------------------------------------------------- data
+class _Study:
+    """The computations behind the figures, with the grids of one run."""
+
+    def __init__(self, params: VehicleParameters, quick: bool) -> None:
+        self.p = params
+        self.rigid = params.replace(bending_frequencies=(), bending_damping_ratios=())
+        self.f1 = np.arange(4.0, 20.0 + 1e-9, 0.25 if quick else 0.05)
+        self.freqs = np.linspace(0.05, 25.0, 250 if quick else 1000)
+        self.speeds = np.arange(80.0, 400.0 + 1e-9, 40.0 if quick else 10.0)
+        p = params
+        self.centre = p.carbody_length / 2
+        self.bogie = p.bogie_positions[0]
+        self.x = [0.0, self.bogie, self.centre, p.bogie_positions[1], p.carbody_length]
+
+    def curve(self, base: VehicleParameters, speed: float = SPEED, xi: float | None = None):
+        if xi is not None:
+            base = with_field(base, "bending_damping", xi)
+        return np.array(
+            [sperling(with_field(base, "bending_frequency", f), speed, self.x) for f in self.f1]
+        )
+
+
+def _fig_track(s: _Study) -> Figure:
+    f = np.logspace(-2, 2, 300 if len(s.f1) > 100 else 80)
+    speeds = (120.0, 200.0, 300.0)
+    cols, header = [f], ["f_Hz"]
+    for spec, label in ((GERMAN_HIGH, "high"), (GERMAN_LOW, "low")):
+        for v in speeds:
+            cols.append(spec.psd_hz(f, v / 3.6))
+            header.append(f"S_{label}_{v:g}kmh_m2_per_Hz")
+
+    def draw(ax, rows):
+        for k, name in enumerate(header[1:], 1):
+            _, level, v, _ = name.split("_", 3)
+            ax.loglog(
+                rows[:, 0],
+                rows[:, k],
+                "-" if level == "high" else "--",
+                label=f"{level} disturbance, {v.removesuffix('kmh')} km/h",
+            )
+        ax.set_xlabel("frequency f (Hz)")
+        ax.set_ylabel("track PSD S_f (m²/Hz)")
+
+    return Figure(
+        "fig02_track_psd",
+        "Fig. 2: German high-speed track irregularity PSD (time domain, one-sided)",
+        header,
+        np.column_stack(cols),
+        draw,
+    )
+
+
+def _fig_acc_psd(s: _Study, name: str, title: str, x: float, low: bool) -> Figure:
+    flex = s.p
+    if low:
+        flex = with_field(with_field(s.p, "bending_frequency", 6.5), "bending_damping", 0.0)
+    vehicles = {"rigid": s.rigid, "flexible (defaults)": s.p}
+    if low:
+        vehicles["low stiffness (f_1 = 6.5 Hz, ξ = 0)"] = flex
+    cols = [s.freqs] + [acceleration_psd(v, SPEED, [x], s.freqs)[:, 0] for v in vehicles.values()]
+    header = ["f_Hz"] + [f"S_acc_{k.split(' ')[0]}_m2s-4_per_Hz" for k in vehicles]
+
+    def draw(ax, rows):
+        for k, label in enumerate(vehicles, 1):
+            ax.semilogy(rows[:, 0], rows[:, k], label=label)
+        top = rows[:, 1:].max()
+        ax.set_ylim(top * 1e-6, top * 2)  # the bounce peak would hide the bending band
+        ax.set_xlabel("frequency f (Hz)")
+        ax.set_ylabel("acceleration PSD ((m/s²)²/Hz)")
+        ax.set_xlim(0, rows[-1, 0])
+
+    return Figure(name, title, header, np.column_stack(cols), draw)
+
+
+def _fig_wz_f1(s: _Study, name: str, title: str, cols_x: list[int]) -> Figure:
+    curves = {xi: s.curve(s.p, xi=xi) for xi in claims_mod.DAMPINGS}
+    rigid = sperling(s.rigid, SPEED, s.x)
+    labels = ["front end", "above bogie 1", "centre", "above bogie 2", "rear end"]
+    header, cols = ["f1_Hz"], [s.f1]
+    for k in cols_x:
+        for xi, c in curves.items():
+            header.append(f"Wz_{labels[k].replace(' ', '_')}_xi{100 * xi:g}pct")
+            cols.append(c[:, k])
+        header.append(f"Wz_{labels[k].replace(' ', '_')}_rigid")
+        cols.append(np.full(s.f1.size, rigid[k]))
+
+    def draw(fig, rows):
+        axes = fig.subplots(1, len(cols_x), sharey=True, squeeze=False)[0]
+        per = len(claims_mod.DAMPINGS) + 1
+        for a, (ax, k) in enumerate(zip(axes, cols_x, strict=True)):
+            for j, xi in enumerate(claims_mod.DAMPINGS):
+                ax.plot(rows[:, 0], rows[:, 1 + a * per + j], label=f"ξ_1 = {100 * xi:g} %")
+            ax.plot(rows[:, 0], rows[:, 1 + a * per + per - 1], "k--", label="rigid carbody")
+            ax.axhline(2.5, color="grey", lw=0.8, ls=":")
+            ax.set_title(f"{labels[k]} (x = {s.x[k]:g} m)", fontsize=9)
+            ax.set_xlabel("first bending frequency f_1 (Hz)")
+        axes[0].set_ylabel("Sperling index W_z (-)")
+        axes[0].legend(fontsize=8)
+
+    return Figure(name, title, header, np.column_stack(cols), draw)
+
+
+def _fig_rigid_flexible_speed(s: _Study) -> Figure:
+    flex = np.array([sperling(s.p, v, s.x) for v in s.speeds])
+    rigid = np.array([sperling(s.rigid, v, s.x) for v in s.speeds])
+    ks = (2, 1, 0)
+    header = ["speed_kmh"] + [
+        f"Wz_{kind}_x{s.x[k]:g}m" for k in ks for kind in ("flexible", "rigid")
+    ]
+    cols = [s.speeds] + [arr[:, k] for k in ks for arr in (flex, rigid)]
+
+    def draw(ax, rows):
+        for j, k in enumerate(ks):
+            line = ax.plot(rows[:, 0], rows[:, 1 + 2 * j], label=f"flexible, x = {s.x[k]:g} m")
+            ax.plot(
+                rows[:, 0],
+                rows[:, 2 + 2 * j],
+                "--",
+                color=line[0].get_color(),
+                label=f"rigid, x = {s.x[k]:g} m",
+            )
+        ax.set_xlabel("speed V (km/h)")
+        ax.set_ylabel("Sperling index W_z (-)")
+
+    return Figure(
+        "fig08_rigid_flexible_speed",
+        "Fig. 8: rigid and flexible carbody versus speed (defaults)",
+        header,
+        np.column_stack(cols),
+        draw,
+    )
+
+
+def _fig_family(s: _Study, name: str, title: str, x_index: int, variants: dict) -> Figure:
+    """W_z(f_1) at one position for a family of (label → (params, speed))."""
+    header, cols = ["f1_Hz"], [s.f1]
+    for label, (params, speed) in variants.items():
+        header.append("Wz_" + label.replace(" ", "_"))
+        cols.append(s.curve(params, speed)[:, x_index])
+
+    def draw(ax, rows):
+        for k, label in enumerate(variants, 1):
+            ax.plot(rows[:, 0], rows[:, k], label=label)
+        ax.set_xlabel("first bending frequency f_1 (Hz)")
+        ax.set_ylabel(f"Sperling index W_z at x = {s.x[x_index]:g} m (-)")
+
+    return Figure(name, title, header, np.column_stack(cols), draw)
+
+
+def _fig_bogie_bounce(s: _Study) -> Figure:
+    stiff = claims_mod.bogie_bounce_vehicle(s.p)
+    variants = {}
+    for xi in (0.0, 0.015):
+        variants[f"defaults xi {100 * xi:g} pct"] = (with_field(s.p, "bending_damping", xi), SPEED)
+        variants[f"bogie bounce 7.63 Hz xi {100 * xi:g} pct"] = (
+            with_field(stiff, "bending_damping", xi),
+            SPEED,
+        )
+    fig = _fig_family(
+        s,
+        "fig13_bogie_bounce",
+        "Fig. 13: bogie bounce moved to 7.63 Hz (k_p raised) does not move the resonance (centre)",
+        2,
+        variants,
+    )
+    inner = fig.draw
+    fb = bounce_gain_maximum(SPEED, 2, s.p)
+
+    def draw(ax, rows):
+        inner(ax, rows)
+        ax.axvline(7.63, color="grey", ls=":", label="bogie bounce 7.63 Hz")
+        ax.axvline(fb, color="k", ls=":", label=f"T_b maximum {fb:.2f} Hz")
+
+    fig.draw = draw
+    return fig
+
+
+def _fig_resonance_speed(s: _Study) -> Figure:
+    v = np.arange(160.0, 400.0 + 1e-9, 10.0)
+    cols, header = [v], ["speed_kmh"]
+    for n in (1, 2, 3):
+        cols.append(resonant_frequency(v, n, s.p))
+        header.append(f"f_r_n{n}_Hz")
+        cols.append(np.array([bounce_gain_maximum(x, n, s.p) for x in v]))
+        header.append(f"Tb_max_n{n}_Hz")
+
+    def draw(ax, rows):
+        for n in (1, 2, 3):
+            line = ax.plot(rows[:, 0], rows[:, 2 * n - 1], label=f"n V/(2 l_b), n = {n}")
+            ax.plot(
+                rows[:, 0],
+                rows[:, 2 * n],
+                ":",
+                color=line[0].get_color(),
+                label=f"exact |T_b| maximum, n = {n}",
+            )
+        ax.set_xlabel("speed V (km/h)")
+        ax.set_ylabel("resonant bending frequency (Hz)")
+
+    return Figure(
+        "fig14_resonant_frequency",
+        "Fig. 14: resonant bending frequencies versus speed",
+        header,
+        np.column_stack(cols),
+        draw,
+    )
+
+
+def _fig_gains(s: _Study) -> Figure:
+    f = np.linspace(0.0, 30.0, 1201)
+    rows = np.column_stack([f, bounce_gain(f, SPEED, s.p), pitch_gain(f, SPEED, s.p)])
+
+    def draw(ax, r):
+        ax.plot(r[:, 0], r[:, 1], label="bounce gain T_b")
+        ax.plot(r[:, 0], r[:, 2], label="pitch gain T_p")
+        for fn in pitch_null_frequencies(SPEED, 4, s.p):
+            ax.axvline(fn, color="grey", lw=0.6, ls=":")
+        ax.plot(
+            bounce_null_frequencies(SPEED, 5, s.p),
+            np.zeros(6),
+            "o",
+            ms=3,
+            label="bounce nulls (2n+1)V/(4 l_b)",
+        )
+        ax.plot(
+            wheelbase_null_frequencies(SPEED, 0, s.p),
+            [0],
+            "s",
+            ms=4,
+            label="wheelbase null V/(4 l_w)",
+        )
+        ax.set_xlabel("track excitation frequency f (Hz)")
+        ax.set_ylabel("input gain (-)")
+
+    return Figure(
+        "fig16_geometric_filter",
+        "Fig. 16: geometric-filter gains at 200 km/h (dotted: pitch nulls nV/(2 l_b))",
+        ["f_Hz", "T_b", "T_p"],
+        rows,
+        draw,
+    )
+
+
+def _figure_builders(s: _Study) -> list[Callable[[], Figure]]:
+    cp = {
+        f"c_p {c / 1e3:g} kNs/m": (s.p.replace(primary_damping=c), SPEED)
+        for c in (20e3, 40e3, 60e3, 80e3)
+    }
+    sp = {f"{v:g} km/h": (s.p, v) for v in (160.0, 200.0, 250.0, 300.0, 350.0)}
+    return [
+        lambda: _fig_track(s),
+        lambda: _fig_acc_psd(
+            s,
+            "fig03_acc_psd_centre",
+            "Fig. 3: acceleration PSD at the carbody centre, 200 km/h",
+            s.centre,
+            False,
+        ),
+        lambda: _fig_acc_psd(
+            s,
+            "fig04_acc_psd_bogie",
+            "Fig. 4: acceleration PSD above the bogie centre, 200 km/h",
+            s.bogie,
+            False,
+        ),
+        lambda: _fig_wz_f1(
+            s,
+            "fig05_wz_f1_centre",
+            "Fig. 5: bending frequency versus ride quality at the carbody centre",
+            [2],
+        ),
+        lambda: _fig_wz_f1(
+            s,
+            "fig06_wz_f1_end_bogie",
+            "Fig. 6: bending frequency versus ride quality at the ends and above bogie 1",
+            [0, 1, 4],
+        ),
+        lambda: _fig_acc_psd(
+            s,
+            "fig07_acc_psd_low_stiffness",
+            "Fig. 7: acceleration PSD of a low-stiffness carbody (centre)",
+            s.centre,
+            True,
+        ),
+        lambda: _fig_rigid_flexible_speed(s),
+        lambda: _fig_family(
+            s,
+            "fig09_wz_f1_speed_centre",
+            "Fig. 9: ride quality versus speed and f_1, carbody centre",
+            2,
+            sp,
+        ),
+        lambda: _fig_family(
+            s,
+            "fig10_wz_f1_speed_bogie",
+            "Fig. 10: ride quality versus speed and f_1, above the bogie centre",
+            1,
+            sp,
+        ),
+        lambda: _fig_family(
+            s, "fig11_cp_centre", "Fig. 11: c_p effects on ride quality, carbody centre", 2, cp
+        ),
+        lambda: _fig_family(
+            s,
+            "fig12_cp_bogie",
+            "Fig. 12: c_p effects on ride quality, above the bogie centre",
+            1,
+            cp,
+        ),
+        lambda: _fig_bogie_bounce(s),
+        lambda: _fig_resonance_speed(s),
+        lambda: _fig_gains(s),
+    ]
+
+
+# ---------------------------------------------------------------------------- report
+def _report(params, results, cross, elapsed, figures, quick) -> str:
+    lines = [
+        "# Reproduction of Zhou, Goodall, Ren, Zhang (2009)",
+        "",
+        "Generated by `fmu-carbody reproduce`"
+        + (" --quick (coarse grids; not for citation)" if quick else "")
+        + f" in {elapsed:.1f} s.",
+        "Vehicle: the **reconstructed** parameter set of DESIGN.md §2.5 (the paper's Table 1 "
+        'numbers were lost), German high-speed spectrum "high", 200 km/h unless stated. '
+        "Indices by the exact-delay frequency method.",
+        "",
+        "## Cross-check (DESIGN.md §5)",
+        "",
+        "| x (m) | W_z frequency | W_z covariance | DESIGN value | deviation | rating |",
+        "|---|---|---|---|---|---|",
+    ]
+    for x, (wf, wc, ref) in cross.items():
+        label = "rigid, centre" if x == "rigid" else f"{x:g}"
+        lines.append(
+            f"| {label} | {wf:.4f} | {wc:.4f} | {ref:.3f} | {100 * (wf / ref - 1):+.2f} % "
+            f"| {rating(wf)} |"
+        )
+    n_hold = sum(r.holds for r in results)
+    lines += [
+        "",
+        f"## The paper's eight findings ({n_hold} of 8 hold)",
+        "",
+        "| # | finding (paper) | criterion (from the wording) | computed here | holds |",
+        "|---|---|---|---|---|",
+    ]
+    for r in results:
+        cells = [str(r.number), r.statement, r.criterion, r.computed, "yes" if r.holds else "no"]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    lines += [
+        "",
+        "Notes:",
+        '- "The carbody end" of the paper\'s Fig. 6 is not identified; criteria use the '
+        "leading end x = 0 and the trailing end x = L is reported alongside.",
+        "- Fig. 13: the bogie bounce is moved to 7.63 Hz (damped) by raising k_p alone; the "
+        "paper's new bogie damping ratio was lost.",
+        "- Figs 1 and 15 are model sketches and are not regenerated.",
+        "",
+        "## Figures",
+        "",
+    ]
+    lines += [f"- `{f.name}.png` (data `{f.name}.csv`): {f.title}" for f in figures]
+    return "\n".join(lines) + "\n"
+
+
+def reproduce(
+    out_dir: str | Path,
+    params: VehicleParameters | None = None,
+    *,
+    quick: bool = False,
+    dpi: int = 100,
+    progress: bool = True,
+) -> Path:
+    """Write every reproducible figure (PNG + CSV) and ``REPORT.md`` into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output directory (created if missing).
+    params : VehicleParameters, optional
+        Vehicle; the reconstructed defaults when omitted.
+    quick : bool
+        Coarse grids (for a fast check of the pipeline; the findings table then uses
+        coarser f_1 grids too).
+    dpi : int
+        PNG resolution.
+    progress : bool
+        Show a tqdm progress bar on stderr.
+
+    Returns
+    -------
+    Path
+        The path of ``REPORT.md``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from tqdm import tqdm
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out = {str(out)!r}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    p = VehicleParameters() if params is None else params
+    t0 = time.perf_counter()
+    study = _Study(p, quick)
+    builders = _figure_builders(study)
+    bar = tqdm(total=len(builders) + 2, desc="reproduce", disable=not progress, unit="step")
+    figures = []
+    for build in builders:
+        fig_data = build()
+        bar.set_postfix_str(fig_data.name)
+        _write_csv(out / f"{fig_data.name}.csv", fig_data.header, fig_data.rows)
+        fig = plt.figure(
+            figsize=(7.5 if "fig06" in fig_data.name else 6.0, 4.2), layout="constrained"
+        )
+        if "wz_f1" in fig_data.name and fig_data.name.startswith(("fig05", "fig06")):
+            fig_data.draw(fig, fig_data.rows)
+        else:
+            ax = fig.add_subplot()
+            fig_data.draw(ax, fig_data.rows)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.suptitle(fig_data.title, fontsize=9)
+        _write_png(out / f"{fig_data.name}.png", fig, dpi)
+        plt.close(fig)
+        figures.append(fig_data)
+        bar.update()
+    results = claims_mod.evaluate_claims(p, quick=quick)
+    bar.update()
+    x = list(CROSS_CHECK)
+    wf = sperling(p, SPEED, x)
+    wc = sperling(p, SPEED, x, method="covariance")
+    cross = {xi: (a, b, CROSS_CHECK[xi]) for xi, a, b in zip(x, wf, wc, strict=True)}
+    rigid = study.rigid
+    cross["rigid"] = (
+        float(sperling(rigid, SPEED, [study.centre])[0]),
+        float(sperling(rigid, SPEED, [study.centre], method="covariance")[0]),
+        RIGID_CENTRE,
+    )
+    bar.update()
+    bar.close()
+    report = out / "REPORT.md"
+    text = _report(p, results, cross, time.perf_counter() - t0, figures, quick)
+    _atomic_write_bytes(report, text.encode())
+    return report

@@ -1,0 +1,137 @@
+import csv
+
+import numpy as np
+import pytest
+
+from fmu_carbody.cli import main
+from fmu_carbody.parameters import VehicleParameters
+from fmu_carbody.ride import sperling, with_field
+
+FIGURES = [
+    "fig02_track_psd",
+    "fig03_acc_psd_centre",
+    "fig04_acc_psd_bogie",
+    "fig05_wz_f1_centre",
+    "fig06_wz_f1_end_bogie",
+    "fig07_acc_psd_low_stiffness",
+    "fig08_rigid_flexible_speed",
+    "fig09_wz_f1_speed_centre",
+    "fig10_wz_f1_speed_bogie",
+    "fig11_cp_centre",
+    "fig12_cp_bogie",
+    "fig13_bogie_bounce",
+    "fig14_resonant_frequency",
+    "fig16_geometric_filter",
+]
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro") / "out"
+    assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
+    return out
+
+
+def _read_csv(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_every_figure_has_png_and_csv(quick_run):
+    for name in FIGURES:
+        png = (quick_run / f"{name}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n", name
+        header, data = _read_csv(quick_run / f"{name}.csv")
+        assert data.shape[1] == len(header) and data.shape[0] >= 9, name
+        assert np.all(np.isfinite(data)), name
+    # No temporary files left behind by the atomic writes.
+    assert not list(quick_run.glob(".*"))
+
+
+def test_csv_data_is_the_model(quick_run):
+    # Fig. 5 column ξ = 1.5 % at the centre equals sperling() at the same f_1.
+    header, data = _read_csv(quick_run / "fig05_wz_f1_centre.csv")
+    col = header.index("Wz_centre_xi1.5pct")
+    k = 7
+    p = with_field(
+        with_field(VehicleParameters(), "bending_damping", 0.015), "bending_frequency", data[k, 0]
+    )
+    assert data[k, col] == pytest.approx(sperling(p, 200.0, [12.25])[0], rel=1e-7)
+    # Fig. 16 is T_b = cos(2π l_w f/V) cos(2π l_b f/V).
+    _, g = _read_csv(quick_run / "fig16_geometric_filter.csv")
+    V = 200 / 3.6
+    np.testing.assert_allclose(
+        g[:, 1],
+        np.cos(2 * np.pi * 1.25 * g[:, 0] / V) * np.cos(2 * np.pi * 8.75 * g[:, 0] / V),
+        atol=1e-7,
+    )
+
+
+def test_report_has_cross_check_and_eight_findings(quick_run):
+    text = (quick_run / "REPORT.md").read_text()
+    assert "reconstructed" in text
+    assert "| 12.25 | 2.0011 |" in text  # frequency method at the centre, DESIGN.md §5
+    rows = [
+        line
+        for line in text.splitlines()
+        if line.startswith("| ") and line.endswith((" | yes |", " | no |"))
+    ]
+    numbers = sorted(int(r.split("|")[1]) for r in rows)
+    assert numbers == list(range(1, 9))
+    assert "(7 of 8 hold)" in text
+    for name in FIGURES:
+        assert f"`{name}.png`" in text
+
+
+def test_ride_command_prints_table(capsys):
+    assert main(["ride", "--speed", "200", "--positions", "0,12.25"]) == 0
+    out = capsys.readouterr().out
+    assert "2.455" in out and "2.001" in out and "excellent (GB 5599)" in out
+
+
+def test_ride_command_covariance_and_params_file(tmp_path, capsys):
+    path = tmp_path / "rigid.toml"
+    VehicleParameters(bending_frequencies=(), bending_damping_ratios=()).to_toml(path)
+    assert (
+        main(
+            [
+                "ride",
+                "--speed",
+                "200",
+                "--params",
+                str(path),
+                "--method",
+                "covariance",
+                "--positions",
+                "12.25",
+            ]
+        )
+        == 0
+    )
+    assert "1.957" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["ride", "--speed", "-3"], "speed_kmh = -3.0"),
+        (["ride", "--speed", "200", "--positions", "40"], "outside the carbody"),
+    ],
+)
+def test_ride_command_errors(argv, message, capsys):
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_ride_command_rejects_unknown_track():
+    with pytest.raises(SystemExit) as exc:
+        main(["ride", "--speed", "200", "--track", "fra6"])
+    assert exc.value.code == 2
+
+
+def test_reproduce_refuses_a_file_as_out_dir(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["reproduce", "--out", str(f), "--quick", "--no-progress"]) == 2
+    assert "is not a directory" in capsys.readouterr().err
