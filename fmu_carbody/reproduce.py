@@ -187,6 +187,12 @@ def _fig_wz_f1(s: _Study, name: str, title: str, cols_x: list[int]) -> Figure:
     return Figure(name, title, header, np.column_stack(cols), draw)
 
 
+def _pair(ax, x, y1, y2, style2: str, label1: str, label2: str) -> None:
+    """Two curves in one colour: y1 solid, y2 in ``style2``."""
+    line = ax.plot(x, y1, label=label1)
+    ax.plot(x, y2, style2, color=line[0].get_color(), label=label2)
+
+
 def _fig_rigid_flexible_speed(s: _Study) -> Figure:
     flex = np.array([sperling(s.p, v, s.x) for v in s.speeds])
     rigid = np.array([sperling(s.rigid, v, s.x) for v in s.speeds])
@@ -198,13 +204,14 @@ def _fig_rigid_flexible_speed(s: _Study) -> Figure:
 
     def draw(ax, rows):
         for j, k in enumerate(ks):
-            line = ax.plot(rows[:, 0], rows[:, 1 + 2 * j], label=f"flexible, x = {s.x[k]:g} m")
-            ax.plot(
+            _pair(
+                ax,
                 rows[:, 0],
+                rows[:, 1 + 2 * j],
                 rows[:, 2 + 2 * j],
                 "--",
-                color=line[0].get_color(),
-                label=f"rigid, x = {s.x[k]:g} m",
+                f"flexible, x = {s.x[k]:g} m",
+                f"rigid, x = {s.x[k]:g} m",
             )
         ax.set_xlabel("speed V (km/h)")
         ax.set_ylabel("Sperling index W_z (-)")
@@ -273,13 +280,14 @@ def _fig_resonance_speed(s: _Study) -> Figure:
 
     def draw(ax, rows):
         for n in (1, 2, 3):
-            line = ax.plot(rows[:, 0], rows[:, 2 * n - 1], label=f"n V/(2 l_b), n = {n}")
-            ax.plot(
+            _pair(
+                ax,
                 rows[:, 0],
+                rows[:, 2 * n - 1],
                 rows[:, 2 * n],
                 ":",
-                color=line[0].get_color(),
-                label=f"exact |T_b| maximum, n = {n}",
+                f"n V/(2 l_b), n = {n}",
+                f"exact |T_b| maximum, n = {n}",
             )
         ax.set_xlabel("speed V (km/h)")
         ax.set_ylabel("resonant bending frequency (Hz)")
