@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -79,8 +80,16 @@ def _write_csv(path: Path, header: Sequence[str], rows: np.ndarray) -> None:
 
 
 def _write_png(path: Path, fig, dpi: int) -> None:
+    """Save as a 64-colour palette PNG: line plots lose nothing visible and the files are
+    about 4x smaller (Pillow comes with matplotlib)."""
+    from PIL import Image
+
+    raw = io.BytesIO()
+    fig.savefig(raw, format="png", dpi=dpi)
+    raw.seek(0)
+    image = Image.open(raw).convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    image.save(buf, format="png", optimize=True)
     _atomic_write_bytes(path, buf.getvalue())
 
 
@@ -123,6 +132,7 @@ def _fig_track(s: _Study) -> Figure:
                 rows[:, 0],
                 rows[:, k],
                 "-" if level == "high" else "--",
+                color=f"C{(k - 1) % len(speeds)}",  # one colour per speed
                 label=f"{level} disturbance, {v.removesuffix('kmh')} km/h",
             )
         ax.set_xlabel("frequency f (Hz)")
@@ -229,7 +239,8 @@ def _fig_family(s: _Study, name: str, title: str, x_index: int, variants: dict) 
     """W_z(f_1) at one position for a family of (label → (params, speed))."""
     header, cols = ["f1_Hz"], [s.f1]
     for label, (params, speed) in variants.items():
-        header.append("Wz_" + label.replace(" ", "_"))
+        ascii_label = label.replace("ξ_1 = ", "xi").replace(" %", "pct")
+        header.append("Wz_" + re.sub(r"[^0-9A-Za-z.]+", "_", ascii_label).strip("_"))
         cols.append(s.curve(params, speed)[:, x_index])
 
     def draw(ax, rows):
@@ -245,8 +256,11 @@ def _fig_bogie_bounce(s: _Study) -> Figure:
     stiff = claims_mod.bogie_bounce_vehicle(s.p)
     variants = {}
     for xi in (0.0, 0.015):
-        variants[f"defaults xi {100 * xi:g} pct"] = (with_field(s.p, "bending_damping", xi), SPEED)
-        variants[f"bogie bounce 7.63 Hz xi {100 * xi:g} pct"] = (
+        variants[f"defaults, ξ_1 = {100 * xi:g} %"] = (
+            with_field(s.p, "bending_damping", xi),
+            SPEED,
+        )
+        variants[f"bogie bounce 7.63 Hz, ξ_1 = {100 * xi:g} %"] = (
             with_field(stiff, "bending_damping", xi),
             SPEED,
         )
