@@ -248,7 +248,8 @@ def quadrature_grid(
     * lightly damped poles λ = −σ ± jω_d give Lorentzian peaks of half-width σ/2π: edges at
       f_d ± σ/2π · 2^k (k = −1 … 6) around each pole that is narrower than its log panel;
     * the delays make the integrand oscillate in f with period 1/τ_max: no panel is wider
-      than 1/(2 τ_max) below 60 Hz (above it the integrand is < 1e-7 of its peak).
+      than 1/(2 τ_max) below 60 Hz (above it the integrand is < 1e-6 of its peak at
+      speeds up to 500 km/h).
 
     [0, f_lo] is one Gauss panel (integrand ∝ f⁶ there). The tail [f_hi, ∞) is mapped by
     f = f_hi/u, u ∈ (0, 1], df = f_hi du/u², where the integrand (∝ f⁻⁶) becomes ∝ u⁴ and is

@@ -10,7 +10,7 @@ from fmu_carbody.ride import (
     sperling_reference,
     sweep,
 )
-from fmu_carbody.track import GERMAN_HIGH, GERMAN_LOW
+from fmu_carbody.track import GERMAN_HIGH, GERMAN_LOW, TrackSpectrum
 
 POSITIONS = [0.0, 3.5, 12.25, 21.0, 24.5]
 RIGID = VehicleParameters(bending_frequencies=(), bending_damping_ratios=())
@@ -177,3 +177,22 @@ def test_peak_bending_frequency_is_grid_maximum():
     assert abs(f_peak - grid[int(np.argmax(values))]) <= 0.05
     with pytest.raises(ValueError, match="f_range"):
         peak_bending_frequency(None, 200.0, 12.25, (8.0, 5.0))
+
+
+class _TabulatedOnly(TrackSpectrum):
+    """A spectrum with a PSD but no rational shaping filter (e.g. a measured profile)."""
+
+    name = "tabulated"
+
+    def psd(self, wavenumber):
+        return GERMAN_HIGH.psd(wavenumber)
+
+
+def test_spectrum_without_shaping_filter():
+    # The frequency method needs only psd(); it equals the German result for the same PSD.
+    spec = _TabulatedOnly()
+    np.testing.assert_allclose(
+        sperling(None, 200.0, POSITIONS, track=spec), sperling(None, 200.0, POSITIONS), rtol=1e-14
+    )
+    with pytest.raises(ValueError, match="track = 'tabulated': the covariance method needs"):
+        sperling(None, 200.0, POSITIONS, track=spec, method="covariance")
