@@ -36,7 +36,7 @@ from .geometry_filter import (
     wheelbase_null_frequencies,
 )
 from .parameters import VehicleParameters
-from .ride import acceleration_psd, sperling, with_field
+from .ride import acceleration_psd, peak_bending_frequency, sperling, with_field
 from .track import GERMAN_HIGH, GERMAN_LOW
 
 __all__ = ["Figure", "reproduce"]
@@ -99,6 +99,7 @@ class _Study:
 
     def __init__(self, params: VehicleParameters, quick: bool) -> None:
         self.p = params
+        self.quick = quick
         self.rigid = params.replace(bending_frequencies=(), bending_damping_ratios=())
         self.f1 = np.arange(4.0, 20.0 + 1e-9, 0.25 if quick else 0.05)
         self.freqs = np.linspace(0.05, 25.0, 250 if quick else 1000)
@@ -284,13 +285,27 @@ def _fig_bogie_bounce(s: _Study) -> Figure:
 
 
 def _fig_resonance_speed(s: _Study) -> Figure:
-    v = np.arange(160.0, 400.0 + 1e-9, 10.0)
+    v = np.arange(160.0, 400.0 + 1e-9, 30.0 if s.quick else 20.0)
     cols, header = [v], ["speed_kmh"]
     for n in (1, 2, 3):
         cols.append(resonant_frequency(v, n, s.p))
         header.append(f"f_r_n{n}_Hz")
         cols.append(np.array([bounce_gain_maximum(x, n, s.p) for x in v]))
         header.append(f"Tb_max_n{n}_Hz")
+    # The model's own n = 2 resonance: peak of W_z(f_1) at the centre, ξ_1 = 1.5 %,
+    # searched in 0.75–1.25 V/l_b (as for finding 6).
+    step = 0.1 if s.quick else 0.05
+    cols.append(
+        np.array(
+            [
+                peak_bending_frequency(
+                    s.p, x, s.centre, (0.75 * fr, 1.25 * fr), damping=0.015, step_hz=step
+                )[0]
+                for x, fr in zip(v, cols[3], strict=True)
+            ]
+        )
+    )
+    header.append("Wz_peak_n2_centre_xi1.5pct_Hz")
 
     def draw(ax, rows):
         for n in (1, 2, 3):
@@ -303,6 +318,13 @@ def _fig_resonance_speed(s: _Study) -> Figure:
                 f"n V/(2 l_b), n = {n}",
                 f"exact |T_b| maximum, n = {n}",
             )
+        ax.plot(
+            rows[:, 0],
+            rows[:, 7],
+            "k^",
+            ms=4,
+            label="peak of W_z(f_1), centre, ξ_1 = 1.5 % (model)",
+        )
         ax.set_xlabel("speed V (km/h)")
         ax.set_ylabel("resonant bending frequency (Hz)")
 
