@@ -41,7 +41,7 @@ __all__ = [
     "sperling_reference",
     "sperling_table",
     "sweep",
-    "weighted_rms",
+    "weighted_acceleration_rms",
     "with_field",
 ]
 
@@ -320,7 +320,7 @@ class _Problem:
         return _weighted_variance(self.response, self.spectrum, self.V, self.delays, f, w)
 
 
-def weighted_rms(
+def weighted_acceleration_rms(
     params: VehicleParameters | None,
     speed_kmh: float,
     positions: ArrayLike,
@@ -373,7 +373,7 @@ def sperling(
     ndarray, shape (n_pos,)
         W_z [-].
     """
-    a_w = weighted_rms(params, speed_kmh, positions, track, method)
+    a_w = weighted_acceleration_rms(params, speed_kmh, positions, track, method)
     return np.asarray(sperling_from_rms(a_w), dtype=float)
 
 

@@ -196,3 +196,13 @@ def test_spectrum_without_shaping_filter():
     )
     with pytest.raises(ValueError, match="track = 'tabulated': the covariance method needs"):
         sperling(None, 200.0, POSITIONS, track=spec, method="covariance")
+
+
+def test_index_is_formula_of_weighted_rms():
+    from fmu_carbody.ride import weighted_acceleration_rms
+
+    for method in ("frequency", "covariance"):
+        a_w = weighted_acceleration_rms(None, 200.0, POSITIONS, method=method)
+        np.testing.assert_allclose(
+            sperling(None, 200.0, POSITIONS, method=method), 4.42 * a_w**0.3, rtol=1e-14
+        )
