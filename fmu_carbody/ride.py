@@ -34,6 +34,7 @@ from .track import TrackSpectrum, get_spectrum
 __all__ = [
     "METHODS",
     "acceleration_psd",
+    "check_speed_kmh",
     "frequency_response",
     "peak_bending_frequency",
     "quadrature_grid",

@@ -2,6 +2,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fmu_carbody.comfort import (
     perception_filter,
@@ -162,3 +164,19 @@ def test_rating_rejects_bad_values():
         rating(float("nan"))
     with pytest.raises(ValueError, match="wz = -1"):
         rating(-1.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    scale=st.floats(min_value=1e-3, max_value=1e3),
+    freq=st.floats(min_value=0.6, max_value=30.0),
+    seed=st.integers(min_value=0, max_value=2**16),
+)
+def test_both_methods_are_homogeneous_of_degree_0_3(scale, freq, seed):
+    # W_z ∝ amplitude^0.3 exactly for both norms (4.42 a_w^0.3 and (Σ A_i³ ...)^0.1).
+    dt = 5e-3
+    t = np.arange(0.0, 4.0, dt)
+    rng = np.random.default_rng(seed)
+    acc = 0.1 * np.sin(2 * np.pi * freq * t) + 0.02 * rng.standard_normal(t.size)
+    for fn in (sperling_filter, sperling_band):
+        assert fn(scale * acc, dt) == pytest.approx(scale**0.3 * fn(acc, dt), rel=1e-9)
