@@ -1,0 +1,367 @@
+"""Exact step discretisation of the vehicle for co-simulation (DESIGN.md §6).
+
+Over one communication step ``[t_k, t_k + h]`` the inputs are taken as
+
+* track irregularity under each wheelset: ``z_w(t) = z_k + dz_k (t − t_k)`` (a ramp),
+* its rate: ``ż_w(t) = dz_k`` (consistent with the ramp),
+* actuator forces: ``F(t) = F_k`` (held),
+
+and the linear system ẋ = A x + B u (u = [z_w, ż_w, F], :class:`~fmu_carbody.VerticalVehicle`)
+is integrated *exactly* over the step::
+
+    x_{k+1} = Φ x_k + Γ_z z_k + Γ_dz dz_k + Γ_F F_k
+
+All four maps come from one matrix exponential of the augmented generator (Van Loan)::
+
+          ⎡ A  B_z  B_dz  B_F ⎤          w = [x, z_w(t), dz, F]
+    M  =  ⎢ 0   0    I     0  ⎥ ,        ẇ = M w   (ż_w = dz, dz and F constant)
+          ⎢ 0   0    0     0  ⎥
+          ⎣ 0   0    0     0  ⎦
+
+    expm(M h)[:n, :] = [Φ  Γ_z  Γ_dz  Γ_F]
+
+This is stable for every h > 0 and exact for piecewise-linear track input. A master that passes
+the chord slope ``dz_k = (z_{k+1} − z_k)/h`` therefore gets the exact response to the
+piecewise-linear interpolant of its track samples (second order in h against a smooth track);
+one that passes the instantaneous derivative ż(t_k) gets a first-order method.
+
+The maps are cached per step size, so a variable communication step costs one matrix
+exponential per distinct h.
+
+Examples
+--------
+A bare-numpy reference loop (what the FMU does on every ``fmi2DoStep``):
+
+>>> import numpy as np
+>>> from fmu_carbody import VerticalVehicle
+>>> from fmu_carbody.discrete import DiscreteVehicle
+>>> dv = DiscreteVehicle(VerticalVehicle())
+>>> h = 1e-3
+>>> x = np.zeros(dv.n_states)
+>>> z0, z1 = np.zeros(4), np.full(4, 1e-3)   # track samples at t_k and t_k + h [m]
+>>> x = dv.step(x, z0, (z1 - z0) / h, np.zeros(2), h)
+>>> y = dv.outputs(x, dv.end_of_step_input(z0, (z1 - z0) / h, np.zeros(2), h))
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from .model import N_ACTUATORS, N_WHEELSETS, VerticalVehicle
+from .parameters import VehicleParameters
+
+__all__ = ["DiscreteVehicle", "StepMaps", "check_step_size", "discretize"]
+
+
+def check_step_size(h: float) -> float:
+    """Return ``h`` as a float, or raise ValueError unless it is finite and positive [s]."""
+    try:
+        hf = float(h)
+    except (TypeError, ValueError):
+        raise ValueError(f"step size h = {h!r}: must be a real number of seconds") from None
+    if not (math.isfinite(hf) and hf > 0.0):
+        raise ValueError(f"step size h = {h!r}: must be finite and positive (seconds)")
+    return hf
+
+
+@dataclass(frozen=True)
+class StepMaps:
+    """State and input maps of one exact step of size ``h``.
+
+    ``x_{k+1} = Phi x_k + Gamma_z z_k + Gamma_dz dz_k + Gamma_F F_k``
+
+    Attributes
+    ----------
+    h : float
+        Step size [s].
+    Phi : ndarray, shape (n, n)
+        State transition matrix expm(A h).
+    Gamma_z : ndarray, shape (n, n_track)
+        Map of the track value z_k at the start of the step [m].
+    Gamma_dz : ndarray, shape (n, n_track)
+        Map of the track slope dz_k over the step [m/s] (it enters both through the ramp of
+        z_w and through ż_w = dz_k).
+    Gamma_F : ndarray, shape (n, n_held)
+        Map of the held inputs F_k (actuator forces [N]).
+    """
+
+    h: float
+    Phi: NDArray[np.float64]
+    Gamma_z: NDArray[np.float64]
+    Gamma_dz: NDArray[np.float64]
+    Gamma_F: NDArray[np.float64]
+
+    @property
+    def Gamma(self) -> NDArray[np.float64]:
+        """``[Gamma_z, Gamma_dz, Gamma_F]``: the map of the stacked input u = [z_k, dz_k, F_k]."""
+        return np.hstack([self.Gamma_z, self.Gamma_dz, self.Gamma_F])
+
+    def advance(
+        self, x: ArrayLike, z: ArrayLike, dz: ArrayLike, F: ArrayLike
+    ) -> NDArray[np.float64]:
+        """State after one step from ``x`` with inputs ``z`` [m], ``dz`` [m/s], ``F`` [N]."""
+        return (
+            self.Phi @ np.asarray(x, dtype=float)
+            + self.Gamma_z @ np.asarray(z, dtype=float)
+            + self.Gamma_dz @ np.asarray(dz, dtype=float)
+            + self.Gamma_F @ np.asarray(F, dtype=float)
+        )
+
+
+def discretize(A: ArrayLike, B: ArrayLike, h: float, n_track: int = N_WHEELSETS) -> StepMaps:
+    """Exact discretisation for a ramp track input and held remaining inputs.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Continuous state matrix [1/s].
+    B : array_like, shape (n, 2 n_track + n_held)
+        Continuous input matrix whose columns are ordered [z (n_track), ż (n_track),
+        held inputs (n_held)], as :attr:`VerticalVehicle.B`.
+    h : float
+        Step size [s], finite and positive.
+    n_track : int, optional
+        Number of track channels (4 wheelsets).
+
+    Returns
+    -------
+    StepMaps
+        Φ, Γ_z, Γ_dz and Γ_F from one matrix exponential of the augmented generator (module
+        docstring).
+
+    Raises
+    ------
+    ValueError
+        On a non-positive or non-finite h, or inconsistent matrix shapes.
+    """
+    h = check_step_size(h)
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n = A.shape[0]
+    if A.ndim != 2 or A.shape != (n, n):
+        raise ValueError(f"A must be square, got shape {A.shape}")
+    if B.ndim != 2 or B.shape[0] != n:
+        raise ValueError(f"B must have {n} rows like A, got shape {B.shape}")
+    m = B.shape[1]
+    if n_track < 0 or 2 * n_track > m:
+        raise ValueError(f"n_track = {n_track!r}: B has {m} columns, needs at least 2 n_track")
+    gen = np.zeros((n + m, n + m))
+    gen[:n, :n] = A
+    gen[:n, n:] = B
+    # ż_w = dz: the z block of the augmented state integrates the dz block.
+    gen[n : n + n_track, n + n_track : n + 2 * n_track] = np.eye(n_track)
+    E = scipy.linalg.expm(gen * h)
+    top = E[:n]
+    return StepMaps(
+        h=h,
+        Phi=top[:, :n].copy(),
+        Gamma_z=top[:, n : n + n_track].copy(),
+        Gamma_dz=top[:, n + n_track : n + 2 * n_track].copy(),
+        Gamma_F=top[:, n + 2 * n_track :].copy(),
+    )
+
+
+class DiscreteVehicle:
+    """Exact-step discrete model of a :class:`VerticalVehicle` with output maps.
+
+    Parameters
+    ----------
+    vehicle : VerticalVehicle or VehicleParameters, optional
+        The model (or its parameters); the reconstructed defaults when omitted.
+    outputs : mapping of str to (C, D), optional
+        Named output maps y = C x + D u (each C of shape (r, n) or (n,), D of shape
+        (r, 10) or (10,)), e.g. ``{"acc": vehicle.carbody_acceleration([12.25])}``. Defaults to
+        the carbody accelerations at the centre and above the two bogies.
+
+    Attributes
+    ----------
+    vehicle : VerticalVehicle
+    n_states : int
+        n = 2 (6 + n_modes).
+    output_names : tuple of str
+        One name per output row; a map with r > 1 rows gives ``name[1]`` … ``name[r]``.
+    C, D : ndarray
+        Stacked output maps, shapes (n_out, n) and (n_out, 10).
+
+    Notes
+    -----
+    Inputs are always ordered u = [z_w1..z_w4 (m), dz_1..dz_4 (m/s), F_1, F_2 (N)]. After a
+    step the continuous input is at the end of its ramp, u(t_{k+1}⁻) = [z_k + h dz_k, dz_k,
+    F_k] (:meth:`end_of_step_input`); outputs evaluated with it are the exact continuous
+    outputs at t_{k+1}.
+    """
+
+    def __init__(
+        self,
+        vehicle: VerticalVehicle | VehicleParameters | None = None,
+        outputs: Mapping[str, tuple[ArrayLike, ArrayLike]] | None = None,
+    ) -> None:
+        if vehicle is None or isinstance(vehicle, VehicleParameters):
+            vehicle = VerticalVehicle(vehicle)
+        if not isinstance(vehicle, VerticalVehicle):
+            raise TypeError(
+                "vehicle must be a VerticalVehicle or VehicleParameters, "
+                f"got {type(vehicle).__name__}"
+            )
+        self.vehicle = vehicle
+        self.A = vehicle.A
+        self.B = vehicle.B
+        self.n_states = vehicle.A.shape[0]
+        self.n_inputs = vehicle.B.shape[1]
+        if outputs is None:
+            p = vehicle.params
+            outputs = {
+                "acc": vehicle.carbody_acceleration([p.carbody_length / 2.0, *p.bogie_positions])
+            }
+        names: list[str] = []
+        Cs, Ds = [], []
+        for name, (C, D) in outputs.items():
+            C = np.atleast_2d(np.asarray(C, dtype=float))
+            D = np.atleast_2d(np.asarray(D, dtype=float))
+            if C.shape[1] != self.n_states or D.shape != (C.shape[0], self.n_inputs):
+                raise ValueError(
+                    f"output {name!r}: C must have {self.n_states} columns and D shape "
+                    f"({C.shape[0]}, {self.n_inputs}); got {C.shape} and {D.shape}"
+                )
+            rows = C.shape[0]
+            names += [name] if rows == 1 else [f"{name}[{i}]" for i in range(1, rows + 1)]
+            Cs.append(C)
+            Ds.append(D)
+        self.output_names = tuple(names)
+        self.C = np.vstack(Cs) if Cs else np.zeros((0, self.n_states))
+        self.D = np.vstack(Ds) if Ds else np.zeros((0, self.n_inputs))
+        self._maps: dict[float, StepMaps] = {}
+        self._combined: dict[float, NDArray[np.float64]] = {}
+
+    # ------------------------------------------------------------------ maps
+    def maps(self, h: float) -> StepMaps:
+        """Step maps for step size ``h`` [s], computed once per distinct h and cached."""
+        h = check_step_size(h)
+        maps = self._maps.get(h)
+        if maps is None:
+            maps = discretize(self.A, self.B, h)
+            self._maps[h] = maps
+        return maps
+
+    def input_ramp_end(self, h: float) -> NDArray[np.float64]:
+        """Matrix S_h with u(t_{k+1}⁻) = S_h u_k: z → z + h dz, dz and F unchanged."""
+        h = check_step_size(h)
+        S = np.eye(self.n_inputs)
+        S[:N_WHEELSETS, N_WHEELSETS : 2 * N_WHEELSETS] = h * np.eye(N_WHEELSETS)
+        return S
+
+    def combined(self, h: float) -> NDArray[np.float64]:
+        """One matrix G_h for a whole step: ``[x_{k+1}; y_{k+1}] = G_h [x_k; u_k]``.
+
+        G_h = [[Φ, Γ], [C Φ, C Γ + D S_h]], with y_{k+1} the outputs at the end of the step
+        (evaluated with the end of the input ramp). Shape (n + n_out, n + 10). Cached per h.
+        This is the single matrix-vector product the FMU performs per step.
+        """
+        h = check_step_size(h)
+        G = self._combined.get(h)
+        if G is None:
+            m = self.maps(h)
+            Gamma = m.Gamma
+            G = np.block(
+                [
+                    [m.Phi, Gamma],
+                    [self.C @ m.Phi, self.C @ Gamma + self.D @ self.input_ramp_end(h)],
+                ]
+            )
+            self._combined[h] = G
+        return G
+
+    # ------------------------------------------------------------------ evaluation
+    def step(
+        self, x: ArrayLike, z: ArrayLike, dz: ArrayLike, F: ArrayLike, h: float
+    ) -> NDArray[np.float64]:
+        """State after one exact step of size ``h`` [s] from state ``x``.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,)
+            State [y, ẏ] at t_k.
+        z : array_like, shape (4,)
+            Track irregularity under wheelsets 1..4 at t_k [m].
+        dz : array_like, shape (4,)
+            Track slope over the step [m/s].
+        F : array_like, shape (2,)
+            Actuator forces held over the step [N].
+        h : float
+            Step size [s].
+        """
+        return self.maps(h).advance(x, z, dz, F)
+
+    @staticmethod
+    def stack_input(z: ArrayLike, dz: ArrayLike, F: ArrayLike) -> NDArray[np.float64]:
+        """u = [z (4), dz (4), F (2)] as one vector."""
+        z = np.asarray(z, dtype=float).reshape(N_WHEELSETS)
+        dz = np.asarray(dz, dtype=float).reshape(N_WHEELSETS)
+        F = np.asarray(F, dtype=float).reshape(N_ACTUATORS)
+        return np.concatenate([z, dz, F])
+
+    def end_of_step_input(
+        self, z: ArrayLike, dz: ArrayLike, F: ArrayLike, h: float
+    ) -> NDArray[np.float64]:
+        """Input at the end of the step, u(t_{k+1}⁻) = [z + h dz, dz, F]."""
+        return self.input_ramp_end(h) @ self.stack_input(z, dz, F)
+
+    def outputs(self, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """Outputs y = C x + D u for state ``x`` and full input vector ``u`` (10,)."""
+        return self.C @ np.asarray(x, dtype=float) + self.D @ np.asarray(u, dtype=float)
+
+    def simulate(
+        self,
+        h: float | ArrayLike,
+        z: ArrayLike,
+        dz: ArrayLike,
+        F: ArrayLike | None = None,
+        x0: ArrayLike | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Run the exact-step loop over K steps.
+
+        Parameters
+        ----------
+        h : float or array_like, shape (K,)
+            Step size(s) [s]; an array gives a variable step.
+        z, dz : array_like, shape (K, 4)
+            Track value at the start of each step [m] and its slope over the step [m/s].
+        F : array_like, shape (K, 2), optional
+            Actuator forces held over each step [N]; zero when omitted.
+        x0 : array_like, shape (n,), optional
+            Initial state; zero (vehicle at rest on a level track) when omitted.
+
+        Returns
+        -------
+        x : ndarray, shape (K + 1, n)
+            States at t_0 … t_K.
+        y : ndarray, shape (K, n_out)
+            Outputs at the end of each step, t_1 … t_K (with the end of the input ramp).
+        """
+        z = np.atleast_2d(np.asarray(z, dtype=float))
+        dz = np.atleast_2d(np.asarray(dz, dtype=float))
+        K = z.shape[0]
+        F = np.zeros((K, N_ACTUATORS)) if F is None else np.atleast_2d(np.asarray(F, float))
+        if z.shape != (K, N_WHEELSETS) or dz.shape != (K, N_WHEELSETS):
+            raise ValueError(f"z and dz must have shape (K, 4); got {z.shape} and {dz.shape}")
+        if F.shape != (K, N_ACTUATORS):
+            raise ValueError(f"F must have shape ({K}, 2), got {F.shape}")
+        steps = np.broadcast_to(np.asarray(h, dtype=float), (K,))
+        x = np.zeros((K + 1, self.n_states))
+        if x0 is not None:
+            x[0] = np.asarray(x0, dtype=float).reshape(self.n_states)
+        y = np.zeros((K, self.C.shape[0]))
+        n = self.n_states
+        u = np.hstack([z, dz, F])
+        for k in range(K):
+            G = self.combined(steps[k])
+            xy = G @ np.concatenate([x[k], u[k]])
+            x[k + 1] = xy[:n]
+            y[k] = xy[n:]
+        return x, y

@@ -1,0 +1,142 @@
+"""Exact step discretisation (fmu_carbody.discrete) against independent references."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.signal
+
+from fmu_carbody import VehicleParameters, VerticalVehicle
+from fmu_carbody.discrete import DiscreteVehicle, discretize
+
+RTOL = 1e-9  # both sides are exact up to round-off; 1e-9 leaves room for expm's scaling
+
+
+def _scaled_close(actual, expected, rtol=RTOL):
+    """Every column equal to rtol relative to that column's largest magnitude."""
+    scale = np.max(np.abs(expected), axis=0, keepdims=True)
+    assert np.all(scale > 0)
+    worst = np.max(np.abs(actual - expected) / scale)
+    assert worst < rtol, f"largest column-relative error {worst:.3g} ≥ {rtol:g}"
+
+
+def _random_track(rng, n_steps):
+    """Random piecewise-linear track at the step boundaries and random held forces."""
+    z_nodes = 1e-3 * rng.standard_normal((n_steps + 1, 4))
+    F = 2e3 * rng.standard_normal((n_steps, 2))
+    return z_nodes, F
+
+
+def _lsim_reference(vehicle, t_nodes, z_nodes, F, x0, refine):
+    """States at the nodes from scipy.signal.lsim on a grid `refine` times finer.
+
+    By linearity: z by first-order hold (exact for the piecewise-linear track), ż = chord
+    slope and F by zero-order hold (exact for inputs constant over each step).
+    """
+    n = vehicle.A.shape[0]
+    dt = np.diff(t_nodes)
+    base = dt.min() / refine
+    counts = np.rint(dt / base).astype(int)
+    assert np.allclose(counts * base, dt, rtol=1e-12)
+    t_fine = np.concatenate([[0.0], np.cumsum(np.repeat(np.full(len(dt), base), counts))])
+    t_fine = t_nodes[0] + t_fine
+    z_fine = np.column_stack([np.interp(t_fine, t_nodes, z_nodes[:, j]) for j in range(4)])
+    slope = np.diff(z_nodes, axis=0) / dt[:, None]
+    held = np.repeat(np.hstack([slope, F]), counts, axis=0)
+    held = np.vstack([held, held[-1]])  # lsim wants a value at the last instant too
+    eye = np.eye(n)
+    zero = np.zeros((n, 4))
+    sys_z = (vehicle.A, vehicle.B[:, :4], eye, zero)
+    sys_h = (vehicle.A, vehicle.B[:, 4:], eye, np.zeros((n, 6)))
+    _, _, xz = scipy.signal.lsim(sys_z, z_fine, t_fine, X0=x0, interp=True)
+    _, _, xh = scipy.signal.lsim(sys_h, held, t_fine, X0=np.zeros(n), interp=False)
+    idx = np.concatenate([[0], np.cumsum(counts)])
+    return (xz + xh)[idx]
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return VerticalVehicle()
+
+
+def test_state_transition_is_expm_and_held_input_map_matches_integral(vehicle):
+    h = 2e-3
+    m = discretize(vehicle.A, vehicle.B, h)
+    np.testing.assert_allclose(m.Phi, scipy.linalg.expm(vehicle.A * h), rtol=0, atol=1e-13)
+    # Held input: Γ_F = ∫_0^h e^{Aτ} dτ B_F = A⁻¹ (Φ − I) B_F (A is invertible, K > 0).
+    ref = np.linalg.solve(vehicle.A, (m.Phi - np.eye(m.Phi.shape[0])) @ vehicle.B[:, 8:])
+    np.testing.assert_allclose(m.Gamma_F, ref, rtol=1e-8, atol=1e-12 * np.abs(ref).max())
+
+
+def test_constant_track_ramp_is_exact_static_lift(vehicle):
+    """A level track lifted by δ: the static equilibrium x = −A⁻¹ B_z δ is a fixed point."""
+    dv = DiscreteVehicle(vehicle)
+    delta = np.full(4, 0.01)
+    x_eq = -np.linalg.solve(vehicle.A, vehicle.B[:, :4] @ delta)
+    for h in (1e-4, 1e-3, 0.05, 2.0):  # any step size, including very long ones
+        x1 = dv.step(x_eq, delta, np.zeros(4), np.zeros(2), h)
+        np.testing.assert_allclose(x1, x_eq, rtol=0, atol=1e-12 * np.abs(x_eq).max())
+
+
+@pytest.mark.parametrize("n_modes", [0, 2, 4])
+def test_constant_step_matches_lsim_on_finer_grid(n_modes):
+    freqs = (10.0, 27.57, 54.0, 89.0)[:n_modes]
+    params = dataclasses.replace(
+        VehicleParameters(), bending_frequencies=freqs, bending_damping_ratios=(0.02,) * n_modes
+    )
+    vehicle = VerticalVehicle(params)
+    dv = DiscreteVehicle(vehicle)
+    rng = np.random.default_rng(10 + n_modes)
+    h, n_steps = 1e-3, 400
+    z_nodes, F = _random_track(rng, n_steps)
+    t = h * np.arange(n_steps + 1)
+    x0 = 1e-3 * rng.standard_normal(dv.n_states)
+    slope = np.diff(z_nodes, axis=0) / h
+    x, _ = dv.simulate(h, z_nodes[:-1], slope, F, x0)
+    ref = _lsim_reference(vehicle, t, z_nodes, F, x0, refine=4)
+    _scaled_close(x, ref)
+
+
+def test_variable_steps_match_lsim_and_cache_per_size(vehicle):
+    dv = DiscreteVehicle(vehicle)
+    rng = np.random.default_rng(3)
+    base = 2.5e-4
+    steps = base * rng.choice([1, 2, 3, 8], size=300)
+    z_nodes, F = _random_track(rng, steps.size)
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    slope = np.diff(z_nodes, axis=0) / steps[:, None]
+    x, y = dv.simulate(steps, z_nodes[:-1], slope, F)
+    ref = _lsim_reference(vehicle, t, z_nodes, F, np.zeros(dv.n_states), refine=2)
+    _scaled_close(x[1:], ref[1:])
+    assert len(dv._maps) == len(np.unique(steps))  # one expm per distinct step size
+    # Outputs at the end of each step use the end of the input ramp (z_{k+1}, slope_k, F_k).
+    u_end = np.hstack([z_nodes[1:], slope, F])
+    y_ref = ref[1:] @ dv.C.T + u_end @ dv.D.T
+    _scaled_close(y, y_ref)
+
+
+def test_combined_matrix_equals_step_then_output(vehicle):
+    dv = DiscreteVehicle(vehicle, outputs={"bogie_acc": vehicle.bogie_acceleration()})
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal(dv.n_states)
+    z, dz, F = rng.standard_normal(4), rng.standard_normal(4), rng.standard_normal(2)
+    h = 1e-3
+    x1 = dv.step(x, z, dz, F, h)
+    y1 = dv.outputs(x1, dv.end_of_step_input(z, dz, F, h))
+    xy = dv.combined(h) @ np.concatenate([x, z, dz, F])
+    np.testing.assert_allclose(xy[: dv.n_states], x1, rtol=1e-13, atol=1e-13 * np.abs(x1).max())
+    np.testing.assert_allclose(xy[dv.n_states :], y1, rtol=1e-12, atol=1e-12 * np.abs(y1).max())
+    assert dv.output_names == ("bogie_acc[1]", "bogie_acc[2]")
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-3, float("nan"), float("inf"), "1e-3x"])
+def test_bad_step_size_is_refused_with_its_value(vehicle, h):
+    dv = DiscreteVehicle(vehicle)
+    with pytest.raises(ValueError, match="step size h"):
+        dv.maps(h)
+
+
+def test_bad_output_map_shape_names_the_output(vehicle):
+    with pytest.raises(ValueError, match="'broken'"):
+        DiscreteVehicle(vehicle, outputs={"broken": (np.zeros((1, 3)), np.zeros((1, 10)))})
