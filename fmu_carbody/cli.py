@@ -24,6 +24,14 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_build(args: argparse.Namespace) -> int:
+    from .fmu import build_fmu
+
+    path = build_fmu(args.out)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fmu-carbody",
@@ -34,6 +42,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("modes", help="print the modal table and model summary of a vehicle")
     p.add_argument("--params", metavar="FILE", help="vehicle parameter TOML file")
     p.set_defaults(func=_cmd_modes)
+
+    p = sub.add_parser("build", help="build the CarbodyVertical.fmu co-simulation FMU")
+    p.add_argument("--out", metavar="DIR", default="dist", help="output directory (default: dist)")
+    p.set_defaults(func=_cmd_build)
     return parser
 
 

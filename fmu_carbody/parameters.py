@@ -16,11 +16,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
-
 __all__ = ["VehicleParameters"]
 
 _DEFAULT_CARBODY_MASS = 36_000.0
@@ -237,6 +232,13 @@ class VehicleParameters:
 
         Keys that are absent take their defaults, so a file may hold only what it changes.
         """
+        # Imported here, not at module level: this module travels inside the FMU, where only
+        # numpy and scipy may be installed (tomli is needed on Python < 3.11 only).
+        if sys.version_info >= (3, 11):
+            import tomllib
+        else:  # pragma: no cover - exercised on Python 3.10 only
+            import tomli as tomllib
+
         path = Path(path)
         try:
             with path.open("rb") as fh:

@@ -1,0 +1,8 @@
+"""Build dist/CarbodyVertical.fmu: ``python build_fmu.py [--out DIR]`` (= ``fmu-carbody build``)."""
+
+import sys
+
+from fmu_carbody.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main(["build", *sys.argv[1:]]))

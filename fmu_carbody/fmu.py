@@ -1,0 +1,230 @@
+"""Build ``CarbodyVertical.fmu`` (FMI 2.0 co-simulation, pythonfmu) and cache built FMUs.
+
+Layout of the FMU's ``resources/`` (DESIGN.md §6, module names)::
+
+    slavemodule.txt                     → carbodyvertical_slave_<digest>
+    carbodyvertical_slave_<digest>.py   the 4-line slave script pythonfmu loads
+    carbodyvertical_model_<digest>/     parameters, beam, model, discrete, interface, slave
+    pythonfmu/                          embedded by pythonfmu itself
+
+``<digest>`` is a hash of the package version and of the shipped sources. The shipped model
+package therefore has a name that is (a) never ``fmu_carbody``, so a host process that has
+imported ``fmu_carbody`` from site-packages — possibly another version — cannot shadow or be
+shadowed by the copy inside the FMU, and (b) different for every different build, so two
+different builds load side by side in one process. The modules use only relative imports,
+numpy and scipy (and the embedded pythonfmu), so the target needs no ``fmu_carbody``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+from . import __version__
+
+__all__ = [
+    "FMU_NAME",
+    "MODEL_IDENTIFIER",
+    "build_fmu",
+    "cache_dir",
+    "ensure_fmu",
+    "source_digest",
+]
+
+MODEL_IDENTIFIER = "CarbodyVertical"
+FMU_NAME = f"{MODEL_IDENTIFIER}.fmu"
+#: Environment variable overriding the FMU cache directory of :func:`ensure_fmu`.
+CACHE_ENV = "FMU_CARBODY_CACHE"
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+#: Modules copied into the FMU; they import each other relatively and need numpy + scipy only.
+_SHIPPED = ("parameters.py", "beam.py", "model.py", "discrete.py", "interface.py", "slave.py")
+_SHIPPED_EXTRA = ("fmu.py", "fmu_doc.py")  # not shipped, but they shape the FMU: in the digest
+
+_SCRIPT = '''"""pythonfmu entry point of the {model} FMU (fmu_carbody {version}).
+
+The implementation is {package}.slave; this name and the package name are unique per build.
+"""
+import sys as _sys
+import types as _types
+
+from {package}.slave import CarbodyVerticalSlave as Fmi2Slave
+
+
+class {model}(Fmi2Slave):
+    """FMI 2.0 co-simulation slave (see documentation/index.html)."""
+
+
+class _ScriptModule(_types.ModuleType):
+    # Workaround for pythonfmu 0.7.0 (see fmu_carbody.fmu, "reference loss"): with a plain
+    # module, every fmi2Instantiate drops a reference to this module's __dict__ that it never
+    # took, so the dict is freed while in use (heap corruption, "corrupted double-linked list"
+    # aborts). With attribute access routed through Python, the count stays balanced
+    # (tests/test_fmu_process.py measures it).
+    def __getattribute__(self, name):
+        return super().__getattribute__(name)
+
+
+_sys.modules[__name__].__class__ = _ScriptModule
+'''
+
+
+def source_digest() -> str:
+    """Hex digest of the package version, the pythonfmu version and the shipped sources."""
+    import pythonfmu
+
+    h = hashlib.sha256()
+    h.update(f"fmu_carbody {__version__}; pythonfmu {pythonfmu.__version__}\n".encode())
+    for name in (*_SHIPPED, *_SHIPPED_EXTRA):
+        h.update(name.encode() + b"\0" + (_PACKAGE_DIR / name).read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _names(digest: str) -> tuple[str, str]:
+    short = digest[:12]
+    return f"carbodyvertical_slave_{short}", f"carbodyvertical_model_{short}"
+
+
+def _stage(stage: Path, digest: str) -> tuple[Path, Path, Path]:
+    """Write the slave script, the model package and the documentation into ``stage``."""
+    from .fmu_doc import render_index_html
+
+    script_name, package_name = _names(digest)
+    pkg = stage / package_name
+    pkg.mkdir()
+    for name in _SHIPPED:
+        shutil.copy2(_PACKAGE_DIR / name, pkg / name)
+    (pkg / "__init__.py").write_text(
+        f'"""Model code of the {MODEL_IDENTIFIER} FMU: a copy of fmu_carbody {__version__} '
+        f'(numpy + scipy only)."""\n\n__version__ = "{__version__}"\n',
+        encoding="utf-8",
+    )
+    script = stage / f"{script_name}.py"
+    script.write_text(
+        _SCRIPT.format(model=MODEL_IDENTIFIER, version=__version__, package=package_name),
+        encoding="utf-8",
+    )
+    doc = stage / "documentation"
+    doc.mkdir()
+    (doc / "index.html").write_text(render_index_html(), encoding="utf-8")
+    return script, pkg, doc
+
+
+@contextlib.contextmanager
+def _import_scope():
+    """Undo what pythonfmu's builder does to sys.path and sys.modules while it builds."""
+    path, modules = list(sys.path), set(sys.modules)
+    try:
+        yield
+    finally:
+        sys.path[:] = path
+        for name in set(sys.modules) - modules:
+            if name.startswith(("carbodyvertical_", "pythonfmu_")):
+                del sys.modules[name]
+
+
+def build_fmu(out_dir: str | os.PathLike = "dist") -> Path:
+    """Build ``out_dir/CarbodyVertical.fmu`` and return its path.
+
+    The file is written atomically (built in a temporary file, then renamed), so a reader
+    never sees a half-written FMU.
+
+    Parameters
+    ----------
+    out_dir : path, optional
+        Destination directory, created if needed (default ``dist``).
+
+    Raises
+    ------
+    OSError
+        If the directory cannot be created or written.
+    """
+    from pythonfmu.builder import FmuBuilder
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OSError(f"out_dir = {str(out)!r}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    digest = source_digest()
+    with tempfile.TemporaryDirectory(prefix="carbodyvertical_build_") as tmp:
+        tmp_path = Path(tmp)
+        stage = tmp_path / "stage"
+        stage.mkdir()
+        script, pkg, doc = _stage(stage, digest)
+        with _import_scope():
+            built = FmuBuilder.build_FMU(
+                script,
+                dest=tmp_path / "out",
+                project_files=[pkg],
+                documentation_folder=doc,
+                canHandleVariableCommunicationStepSize=True,
+                canGetAndSetFMUstate=True,
+                canSerializeFMUstate=True,
+            )
+        _check_archive(Path(built))
+        fd, partial = tempfile.mkstemp(prefix=f".{FMU_NAME}.", suffix=".part", dir=out)
+        os.close(fd)
+        try:
+            shutil.copyfile(built, partial)
+            os.replace(partial, out / FMU_NAME)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(partial)
+            raise
+    return out / FMU_NAME
+
+
+def _check_archive(path: Path) -> None:
+    with zipfile.ZipFile(path) as zf:
+        names = set(zf.namelist())
+    required = {
+        "modelDescription.xml",
+        "documentation/index.html",
+        f"binaries/linux64/{MODEL_IDENTIFIER}.so",
+        "resources/slavemodule.txt",
+    }
+    missing = required - names
+    if missing:
+        raise OSError(f"built FMU {path} lacks {sorted(missing)}")
+
+
+def cache_dir() -> Path:
+    """Directory of cached FMUs: ``$FMU_CARBODY_CACHE``, else the user cache directory
+    (``$XDG_CACHE_HOME/fmu_carbody`` or ``~/.cache/fmu_carbody``; ``%LOCALAPPDATA%`` on
+    Windows)."""
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        return Path(env)
+    if sys.platform == "win32":
+        base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Caches"
+    else:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "fmu_carbody"
+
+
+def ensure_fmu() -> Path:
+    """Path of a built FMU for the installed sources, building it once if needed.
+
+    The cache entry is ``cache_dir()/<version>-<digest>/CarbodyVertical.fmu``; the digest
+    covers the package version and the shipped sources, so an edited or upgraded package
+    builds afresh instead of reusing a stale FMU. Concurrent callers are safe: each build is
+    written atomically and the last rename wins with identical content.
+    """
+    digest = source_digest()
+    target_dir = cache_dir() / f"{__version__}-{digest[:16]}"
+    target = target_dir / FMU_NAME
+    if target.is_file():
+        try:
+            _check_archive(target)
+            return target
+        except (OSError, zipfile.BadZipFile):
+            pass  # damaged entry: rebuild over it
+    return build_fmu(target_dir)

@@ -1,0 +1,144 @@
+"""``documentation/index.html`` of the CarbodyVertical FMU, rendered from the interface tables."""
+
+from __future__ import annotations
+
+import html
+
+from . import __version__
+from .interface import INPUTS, N_MODES_VARIABLE, PARAMETERS, output_maps
+from .model import VerticalVehicle
+
+__all__ = ["render_index_html"]
+
+
+def _table(rows, header) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "\n".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows
+    )
+    return f"<table>\n<tr>{head}</tr>\n{body}\n</table>"
+
+
+_STYLE = """body{font-family:sans-serif;max-width:60em;margin:auto;line-height:1.4}
+table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 6px;text-align:left}
+code,pre{background:#f4f4f4}pre{padding:6px;overflow-x:auto}"""
+
+
+def render_index_html() -> str:
+    """The FMU's HTML documentation: variables with units, step semantics and host usage."""
+    params = [(p.name, p.unit, f"{p.default:.6g}", p.description) for p in PARAMETERS]
+    params.insert(11, (N_MODES_VARIABLE.name, "(Integer)", "2", N_MODES_VARIABLE.description))
+    defaults = [p.default for p in PARAMETERS][-3:]
+    outputs = [(o.name, o.unit, o.description) for o in output_maps(VerticalVehicle(), defaults)]
+    inputs = [(v.name, v.unit, v.description) for v in INPUTS]
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>CarbodyVertical FMU</title>
+<style>{_STYLE}</style></head><body>
+<h1>CarbodyVertical &mdash; FMI 2.0 co-simulation FMU</h1>
+<p>Vertical dynamics of a railway vehicle with a flexible carbody (free&ndash;free
+Euler&ndash;Bernoulli beam, 0&ndash;4 bending modes) on two bogies with primary and secondary
+suspensions, after Zhou, Goodall, Ren and Zhang (Proc. IMechE F 223(5), 2009), with actuators
+in parallel with the secondary suspensions. Built by fmu_carbody {__version__} with pythonfmu.
+The default parameters are a <em>reconstructed</em> set (the paper's Table 1 values were lost),
+not the paper's table.</p>
+
+<h2>Conventions</h2>
+<ul>
+<li>SI units throughout (declared in UnitDefinitions). Displacements positive upward; a pitch
+angle is positive when the front rises. x is measured from the <em>leading</em> end of the
+carbody (0 &le; x &le; L). Wheelsets 1..4 run from leading to trailing; bogie 1 leads.</li>
+<li>Array indices are 1-based (structured names, e.g. <code>track.z[1]</code>).</li>
+<li>The state starts at rest in static equilibrium with the inputs set before
+exitInitializationMode (all zero by default).</li>
+</ul>
+
+<h2>Parameters (fixed: set them before exitInitializationMode)</h2>
+{_table(params, ("name", "unit", "default", "meaning"))}
+<p>Invalid parameters (the rules of <code>VehicleParameters</code>: positive masses,
+stiffnesses and lengths, l<sub>w</sub> &lt; l<sub>b</sub>, l<sub>b</sub> + l<sub>w</sub> &lt;
+L/2, damping ratios in [0, 1), positive bending frequencies; sensors outside the carbody;
+<code>flex.n_modes</code> outside 0..4) are reported through the FMU logger at
+exitInitializationMode, naming the parameter. Every following doStep returns fmi2Discard and
+the instance is terminated; <code>fmi2Reset</code> restores a clean instance.</p>
+
+<h2>Inputs</h2>
+{_table(inputs, ("name", "unit", "meaning"))}
+
+<h2>Outputs</h2>
+{_table(outputs, ("name", "unit", "meaning"))}
+<p>ModelStructure declares the true direct feedthrough, computed from the output maps
+y = C x + D u: carbody accelerations depend on the actuator forces; bogie accelerations on
+the actuator forces, <code>track.dz</code> (primary dampers) and <code>track.z</code>
+(primary springs); displacements and velocities on no input.</p>
+
+<h2>Step semantics</h2>
+<p>Over each communication step [t<sub>k</sub>, t<sub>k</sub> + h] the FMU takes the track
+under wheelset j as the ramp z<sub>j</sub>(t) = z<sub>j,k</sub> + dz<sub>j,k</sub>
+(t &minus; t<sub>k</sub>), with z<sub>j,k</sub> = <code>track.z[j]</code> and
+dz<sub>j,k</sub> = <code>track.dz[j]</code> at t<sub>k</sub>, so that
+&#380;<sub>j</sub> = dz<sub>j,k</sub>; the actuator forces are held. The linear model is
+integrated <em>exactly</em> for these inputs (one augmented matrix exponential per distinct
+step size, cached: variable communication steps are supported and cost nothing after the first
+step of each size; any h &gt; 0 is stable).</p>
+<ul>
+<li><b>Chord slope (recommended).</b> A master that passes
+dz<sub>k</sub> = (z<sub>k+1</sub> &minus; z<sub>k</sub>)/h gets the exact response to the
+piecewise-linear interpolant of its track samples: the error against a smooth track is
+<b>second order</b> in h (about 0.02 % in amplitude at 7.9 Hz and h = 1 ms).</li>
+<li><b>Instantaneous derivative.</b> A master that passes &#380;(t<sub>k</sub>) holds the
+velocity over the step, so the primary dampers see a half-step lag: <b>first order</b> in h
+(about 1.3 % at 7.9 Hz and h = 1 ms).</li>
+</ul>
+<p>Outputs after doStep are the exact continuous outputs at t<sub>k</sub> + h, evaluated with
+the end of the input ramp (z<sub>k</sub> + h dz<sub>k</sub>, dz<sub>k</sub>, F<sub>k</sub>).
+If the master then sets inputs, outputs with direct feedthrough are re-evaluated with the
+inputs as set.</p>
+<p>Non-finite inputs or a non-positive step size make doStep return fmi2Discard with a log
+message; the state is left untouched. FMU state get/set and serialisation
+(canGetAndSetFMUstate, canSerializeFMUstate) include the internal state vector.</p>
+
+<h2>Requirements</h2>
+<p>Python 3.10+ with numpy and scipy in the process that loads the FMU. The model code travels
+in <code>resources/</code> under module names unique to each build; fmu_carbody itself need
+not be installed.</p>
+
+<h2>Use from fmpy</h2>
+<pre>import numpy as np, fmpy
+h = 1e-3
+t = np.arange(0, 10 + h/2, h)
+z = 1e-3 * np.sin(2 * np.pi * 2.0 * t)            # same track under all wheelsets here
+dz = np.append(np.diff(z) / h, 0.0)               # chord slope over the coming step
+names = [f"track.z[{{j}}]" for j in range(1, 5)] + [f"track.dz[{{j}}]" for j in range(1, 5)]
+dtype = [("time", float)] + [(n, float) for n in names]
+u = np.array(list(zip(t, *[z] * 4, *[dz] * 4)), dtype=dtype)
+res = fmpy.simulate_fmu("CarbodyVertical.fmu", step_size=h, stop_time=10, input=u,
+                        output=["carbody.acc_centre"], start_values={{"flex.n_modes": 2}})</pre>
+<p>fmpy interpolates an input table linearly between rows; for chord slopes pass the slope of
+the interval that <em>starts</em> at each row, as above, or drive
+<code>fmpy.fmi2.FMU2Slave</code> step by step.</p>
+
+<h2>Use from libcosim (libcosimpy)</h2>
+<pre>from libcosimpy.CosimExecution import CosimExecution
+ex = CosimExecution.from_step_size(step_size=int(1e6))   # 1 ms in ns
+idx = ex.add_local_slave(CosimLocalSlave.create("CarbodyVertical.fmu", "car"))
+ex.step(1000)</pre>
+<p>Real values are set and read through the value references listed in
+modelDescription.xml.</p>
+
+<h2>Use from a C/C++ host</h2>
+<p>The binary <code>binaries/linux64/CarbodyVertical.so</code> embeds a Python interpreter
+through the pythonfmu wrapper but is <b>not linked against libpython</b>. A non-Python host
+must make libpython loadable before it dlopens the FMU, with global symbol visibility, e.g.</p>
+<pre>PYLIB=$(python3 -c "import sysconfig as s, os; print(os.path.join(
+    s.get_config_var('LIBDIR'), s.get_config_var('LDLIBRARY')))")
+LD_PRELOAD=$PYLIB ./host</pre>
+<p>or <code>dlopen("libpython3.X.so", RTLD_NOW | RTLD_GLOBAL)</code> before loading the FMU.
+Use the same Python whose numpy and scipy should be used (set <code>PYTHONHOME</code> /
+<code>PYTHONPATH</code> if it is a virtual environment). Then call the FMI 2.0 functions as
+usual: fmi2Instantiate with the resource location <code>file:///path/to/resources</code>,
+fmi2SetupExperiment, fmi2EnterInitializationMode, fmi2ExitInitializationMode, per step
+fmi2SetReal / fmi2DoStep / fmi2GetReal, then fmi2Terminate and fmi2FreeInstance.</p>
+<p>pythonfmu does not implement fmi2GetStatus/fmi2GetBooleanStatus: a host learns that an
+instance is terminated from the fmi2Discard of doStep and the logged message.</p>
+</body></html>
+"""
