@@ -5,10 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.linalg
-import scipy.signal
 
 from fmu_carbody import VehicleParameters, VerticalVehicle
 from fmu_carbody.discrete import DiscreteVehicle, discretize
+
+from .reference import lsim_states
 
 RTOL = 1e-9  # both sides are exact up to round-off; 1e-9 leaves room for expm's scaling
 
@@ -26,33 +27,6 @@ def _random_track(rng, n_steps):
     z_nodes = 1e-3 * rng.standard_normal((n_steps + 1, 4))
     F = 2e3 * rng.standard_normal((n_steps, 2))
     return z_nodes, F
-
-
-def _lsim_reference(vehicle, t_nodes, z_nodes, F, x0, refine):
-    """States at the nodes from scipy.signal.lsim on a grid `refine` times finer.
-
-    By linearity: z by first-order hold (exact for the piecewise-linear track), ż = chord
-    slope and F by zero-order hold (exact for inputs constant over each step).
-    """
-    n = vehicle.A.shape[0]
-    dt = np.diff(t_nodes)
-    base = dt.min() / refine
-    counts = np.rint(dt / base).astype(int)
-    assert np.allclose(counts * base, dt, rtol=1e-12)
-    t_fine = np.concatenate([[0.0], np.cumsum(np.repeat(np.full(len(dt), base), counts))])
-    t_fine = t_nodes[0] + t_fine
-    z_fine = np.column_stack([np.interp(t_fine, t_nodes, z_nodes[:, j]) for j in range(4)])
-    slope = np.diff(z_nodes, axis=0) / dt[:, None]
-    held = np.repeat(np.hstack([slope, F]), counts, axis=0)
-    held = np.vstack([held, held[-1]])  # lsim wants a value at the last instant too
-    eye = np.eye(n)
-    zero = np.zeros((n, 4))
-    sys_z = (vehicle.A, vehicle.B[:, :4], eye, zero)
-    sys_h = (vehicle.A, vehicle.B[:, 4:], eye, np.zeros((n, 6)))
-    _, _, xz = scipy.signal.lsim(sys_z, z_fine, t_fine, X0=x0, interp=True)
-    _, _, xh = scipy.signal.lsim(sys_h, held, t_fine, X0=np.zeros(n), interp=False)
-    idx = np.concatenate([[0], np.cumsum(counts)])
-    return (xz + xh)[idx]
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +68,7 @@ def test_constant_step_matches_lsim_on_finer_grid(n_modes):
     x0 = 1e-3 * rng.standard_normal(dv.n_states)
     slope = np.diff(z_nodes, axis=0) / h
     x, _ = dv.simulate(h, z_nodes[:-1], slope, F, x0)
-    ref = _lsim_reference(vehicle, t, z_nodes, F, x0, refine=4)
+    ref = lsim_states(vehicle, t, z_nodes, F, x0, refine=4)
     _scaled_close(x, ref)
 
 
@@ -107,7 +81,7 @@ def test_variable_steps_match_lsim_and_cache_per_size(vehicle):
     t = np.concatenate([[0.0], np.cumsum(steps)])
     slope = np.diff(z_nodes, axis=0) / steps[:, None]
     x, y = dv.simulate(steps, z_nodes[:-1], slope, F)
-    ref = _lsim_reference(vehicle, t, z_nodes, F, np.zeros(dv.n_states), refine=2)
+    ref = lsim_states(vehicle, t, z_nodes, F, np.zeros(dv.n_states), refine=2)
     _scaled_close(x[1:], ref[1:])
     assert len(dv._maps) == len(np.unique(steps))  # one expm per distinct step size
     # Outputs at the end of each step use the end of the input ramp (z_{k+1}, slope_k, F_k).
