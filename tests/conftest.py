@@ -1,6 +1,23 @@
-"""Shared fixtures: one FMU build per test session (builds take about a second)."""
+"""Shared fixtures, and the process-exit guard for FMU-loading test sessions (DESIGN.md §6).
 
-import pytest
+Process exit with the pythonfmu FMU loaded can abort in glibc ("corrupted double-linked
+list") while OpenBLAS worker threads are torn down; measured here: 27 of 60 short fmpy runs
+under CPU load without, 0 of 60 with ``OPENBLAS_NUM_THREADS=1``. So:
+
+1. BLAS is single-threaded in the test process: set before anything imports numpy (the
+   products in these tests are tiny; threads buy nothing).
+2. Should the interpreter still die during its native teardown, the session's result must not
+   depend on it: once pytest has written its reports and summary, a session that loaded the
+   FMU binary ends with ``os._exit(exitstatus)``, skipping only the native library teardown.
+"""
+
+import os
+import sys
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import pytest  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -8,3 +25,26 @@ def fmu_path(tmp_path_factory):
     from fmu_carbody.fmu import build_fmu
 
     return build_fmu(tmp_path_factory.mktemp("fmu"))
+
+
+def _fmu_binary_loaded() -> bool:
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as fh:
+            return any("CarbodyVertical" in line for line in fh)
+    except OSError:
+        return False
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    # Last hook of the session: reports (JUnit XML, terminal summary) are written by now.
+    if _fmu_binary_loaded() and not hasattr(sys, "pypy_version_info"):
+        status = getattr(config, "_fmu_exitstatus", None)
+        if status is not None:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(int(status))
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config._fmu_exitstatus = exitstatus

@@ -1,0 +1,191 @@
+"""Robustness, state and multi-instance behaviour of the FMU, driven through FMU2Slave."""
+
+import numpy as np
+import pytest
+
+from fmu_carbody import VehicleParameters, VerticalVehicle
+from fmu_carbody.discrete import DiscreteVehicle
+from fmu_carbody.interface import output_maps, parameters_from_values
+
+from .fmu_driver import INPUT_NAMES, TRACK_DZ, TRACK_Z, Slave
+
+OUT = ["carbody.acc_centre", "bogie1.acc", "sensor.acc[1]", "carbody.z", "flex.q[1]"]
+
+
+def _track(k, h=1e-3):
+    t = k * h
+    z = [2e-3 * np.sin(2 * np.pi * 3.0 * t - 0.4 * j) for j in range(4)]
+    dz = [2e-3 * 2 * np.pi * 3.0 * np.cos(2 * np.pi * 3.0 * t - 0.4 * j) for j in range(4)]
+    return dict(zip(TRACK_Z + TRACK_DZ, z + dz, strict=True))
+
+
+def _steps(slave, k0, k1, h=1e-3):
+    rows = []
+    for k in range(k0, k1):
+        slave.set(_track(k, h))
+        assert slave.step(k * h, h) == 0
+        rows.append(slave.get(OUT))
+    return np.array(rows)
+
+
+BAD = [
+    ({"carbody.mass": -1.0}, "carbody.mass"),
+    ({"primary.damping": -5.0}, "primary.damping"),
+    ({"bogie.half_wheelbase": 9.0}, "bogie.half_wheelbase"),
+    ({"flex.damping_ratio[2]": 1.5}, "flex.damping_ratio[2]"),
+    ({"flex.frequency[1]": 0.0}, "flex.frequency[1]"),
+    ({"sensor.x[3]": 30.0}, "sensor.x[3]"),
+    ({"sensor.x[1]": -0.5}, "sensor.x[1]"),
+    ({"flex.n_modes": 5}, "flex.n_modes"),
+    ({"flex.n_modes": -1}, "flex.n_modes"),
+]
+
+
+@pytest.mark.parametrize(("start", "name"), BAD, ids=[b[1] for b in BAD])
+def test_invalid_parameter_is_logged_then_discard_then_reset_recovers(fmu_path, start, name):
+    slave = Slave(fmu_path, start=start)
+    try:
+        errors = slave.errors()
+        assert len(errors) == 1 and f"parameter {name}:" in errors[0], errors
+        for k in range(3):  # every following doStep: discard, terminated
+            assert slave.step(k * 1e-3, 1e-3) == 2
+        assert "doStep refused" in slave.errors()[-1] and name in slave.errors()[-1]
+        slave.fmu.reset()
+        slave.initialize({})
+        before = len(slave.errors())
+        rows = _steps(slave, 0, 5)
+        assert len(slave.errors()) == before and np.all(np.isfinite(rows))
+    finally:
+        slave.close()
+
+
+def test_a_valid_change_of_n_modes_and_sensors_is_used(fmu_path):
+    slave = Slave(fmu_path, start={"flex.n_modes": 0, "sensor.x[1]": 3.5})
+    try:
+        rows = _steps(slave, 0, 50)
+    finally:
+        slave.close()
+    assert np.all(rows[:, 4] == 0.0)  # no bending modes: q_1 reads 0
+    params, sensors = parameters_from_values({"flex.n_modes": 0, "sensor.x[1]": 3.5})
+    assert params.n_modes == 0 and sensors[0] == 3.5
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_input_is_discarded_and_leaves_the_state(fmu_path, bad):
+    ref, slave = Slave(fmu_path, name="ref"), Slave(fmu_path, name="bad")
+    try:
+        a = _steps(ref, 0, 20)
+        _steps(slave, 0, 10)
+        slave.set({"track.dz[3]": bad})
+        assert slave.step(0.010, 1e-3) == 2
+        assert "track.dz[3]" in slave.errors()[-1] and "state unchanged" in slave.errors()[-1]
+        b = _steps(slave, 10, 20)  # finite inputs again: the run continues as if never sent
+        np.testing.assert_array_equal(a[10:], b)
+    finally:
+        ref.close()
+        slave.close()
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-3, float("nan")])
+def test_non_positive_step_is_refused(fmu_path, h):
+    slave = Slave(fmu_path)
+    try:
+        _steps(slave, 0, 3)
+        x = slave.get(OUT)
+        assert slave.step(0.003, h) == 2
+        assert "step size" in slave.errors()[-1]
+        assert slave.get(OUT) == x
+    finally:
+        slave.close()
+
+
+def test_log_messages_escape_percent(fmu_path):
+    slave = Slave(fmu_path, start={"flex.damping_ratio[1]": 1.0})
+    try:
+        # fmpy formats nothing, so the escaped text arrives with "%%" where a "%" was meant;
+        # an unescaped "%" would be a printf conversion for a C logger.
+        msg = slave.errors()[0]
+        assert "%" not in msg.replace("%%", "")
+    finally:
+        slave.close()
+
+
+def test_reset_restores_a_clean_instance(fmu_path):
+    slave = Slave(fmu_path, start={"carbody.mass": 40_000.0})
+    try:
+        first = _steps(slave, 0, 30)
+        slave.fmu.reset()
+        slave.initialize({})
+        clean = _steps(slave, 0, 30)
+    finally:
+        slave.close()
+    fresh = Slave(fmu_path)
+    try:
+        np.testing.assert_array_equal(clean, _steps(fresh, 0, 30))
+    finally:
+        fresh.close()
+    assert not np.allclose(first, clean)  # the mass change had an effect and was undone
+
+
+@pytest.mark.parametrize("serialise", [False, True], ids=["get-set", "serialise"])
+def test_restored_state_continues_bit_identically(fmu_path, serialise):
+    slave = Slave(fmu_path, start={"flex.n_modes": 3})
+    try:
+        _steps(slave, 0, 100)
+        state = slave.fmu.getFMUstate()
+        if serialise:
+            blob = slave.fmu.serializeFMUstate(state)
+            slave.fmu.freeFMUstate(state)
+        straight = _steps(slave, 100, 200)
+        if serialise:  # restore into a *new* instance that has other parameters
+            other = Slave(fmu_path, name="other", start={"flex.n_modes": 1})
+            state = other.fmu.deSerializeFMUstate(blob)
+            other.fmu.setFMUstate(state)
+            resumed = _steps(other, 100, 200)
+            other.fmu.freeFMUstate(state)
+            other.close()
+        else:
+            slave.fmu.setFMUstate(state)
+            resumed = _steps(slave, 100, 200)
+            slave.fmu.freeFMUstate(state)
+    finally:
+        slave.close()
+    np.testing.assert_array_equal(resumed, straight)
+
+
+def test_two_instances_with_different_parameters_are_independent(fmu_path):
+    soft = {"flex.frequency[1]": 6.0, "secondary.damping": 35e3}
+    a, b = Slave(fmu_path, name="a"), Slave(fmu_path, name="b", start=soft)
+    try:
+        rows_a, rows_b = [], []
+        for k in range(200):  # interleaved in one process
+            rows_a.append(_steps(a, k, k + 1)[0])
+            rows_b.append(_steps(b, k, k + 1)[0])
+    finally:
+        a.close()
+        b.close()
+    alone_a, alone_b = Slave(fmu_path, name="a1"), Slave(fmu_path, name="b1", start=soft)
+    try:
+        np.testing.assert_array_equal(np.array(rows_a), _steps(alone_a, 0, 200))
+        np.testing.assert_array_equal(np.array(rows_b), _steps(alone_b, 0, 200))
+    finally:
+        alone_a.close()
+        alone_b.close()
+    # And each equals the bare discrete model of its own parameters.
+    params, sensors = parameters_from_values(soft)
+    dv = DiscreteVehicle(
+        params,
+        {o.name: (o.C, o.D) for o in output_maps(VerticalVehicle(params), sensors)},
+    )
+    u = np.array([[*_track(k).values(), 0.0, 0.0] for k in range(200)])
+    _, y = dv.simulate(1e-3, u[:, :4], u[:, 4:8], u[:, 8:])
+    idx = [dv.output_names.index(n) for n in OUT]
+    np.testing.assert_allclose(np.array(rows_b), y[:, idx], rtol=1e-10, atol=1e-14)
+    assert not np.allclose(rows_a, rows_b)
+
+
+def test_defaults_match_vehicle_parameters():
+    params, sensors = parameters_from_values({})
+    assert params == VehicleParameters()
+    assert sensors == (0.0, 12.25, 24.5)
+    assert len(INPUT_NAMES) == 10
