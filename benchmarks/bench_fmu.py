@@ -1,0 +1,127 @@
+"""Steps per second of CarbodyVertical.fmu through fmpy's FMU2Slave against a bare numpy loop.
+
+Per step, as a co-simulation master does: set the 8 track inputs, doStep, get the 3 carbody
+accelerations. The reference in the same run is the same discrete system (one matrix-vector
+product per step, fmu_carbody.discrete) in a plain Python/numpy loop. Targets (issue 4):
+≥ 60 000 steps/s through FMU2Slave and FMU / bare-loop time ratio ≤ 2.
+
+    python benchmarks/bench_fmu.py [--steps 100000] [--fmu PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):  # DESIGN.md §6: exit aborts
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+
+from fmu_carbody import VerticalVehicle  # noqa: E402
+from fmu_carbody.discrete import DiscreteVehicle  # noqa: E402
+from fmu_carbody.fmu import ensure_fmu  # noqa: E402
+from fmu_carbody.interface import output_maps  # noqa: E402
+
+TARGET_RATE = 60_000.0
+TARGET_RATIO = 2.0
+H = 1e-3
+ACC = ["carbody.acc_centre", "carbody.acc_bogie1", "carbody.acc_bogie2"]
+
+
+def track_inputs(n: int) -> list[list[float]]:
+    t = H * np.arange(n + 1)
+    z = 1e-3 * np.sin(2 * np.pi * 3.0 * t[:, None] - 0.4 * np.arange(4))
+    dz = np.diff(z, axis=0) / H
+    return np.hstack([z[:-1], dz]).tolist()
+
+
+def bench_fmu(path, inputs) -> tuple[float, dict[str, float]]:
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(
+        guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="CarbodyVertical"
+    )
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    vin = [vr[f"track.z[{j}]"] for j in range(1, 5)] + [vr[f"track.dz[{j}]"] for j in range(1, 5)]
+    vout = [vr[n] for n in ACC]
+    set_real, do_step, get_real = s.setReal, s.doStep, s.getReal
+    t0 = time.perf_counter()
+    t = 0.0
+    for u in inputs:
+        set_real(vin, u)
+        do_step(t, H)
+        get_real(vout)
+        t += H
+    elapsed = time.perf_counter() - t0
+    # Where the time goes: each call alone, 20 000 times.
+    parts = {}
+    m = 20_000
+    t0 = time.perf_counter()
+    for _ in range(m):
+        set_real(vin, inputs[0])
+    parts["setReal(8)"] = (time.perf_counter() - t0) / m
+    t0 = time.perf_counter()
+    for _ in range(m):
+        do_step(t, H)
+        t += H
+    parts["doStep"] = (time.perf_counter() - t0) / m
+    t0 = time.perf_counter()
+    for _ in range(m):
+        get_real(vout)
+    parts["getReal(3)"] = (time.perf_counter() - t0) / m
+    s.terminate()
+    s.freeInstance()
+    return elapsed, parts
+
+
+def bench_numpy(inputs) -> float:
+    vehicle = VerticalVehicle()
+    maps = output_maps(vehicle, (0.0, 12.25, 24.5))
+    dv = DiscreteVehicle(vehicle, {o.name: (o.C, o.D) for o in maps})
+    G = dv.combined(H)
+    n = dv.n_states
+    xu = np.zeros(n + 10)
+    xy = np.zeros(G.shape[0])
+    rows = [n + dv.output_names.index(a) for a in ACC]
+    t0 = time.perf_counter()
+    for u in inputs:
+        xu[n : n + 8] = u  # forces stay 0
+        np.dot(G, xu, out=xy)
+        xu[:n] = xy[:n]
+        [xy[i] for i in rows]
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=100_000)
+    parser.add_argument("--fmu", help="FMU to benchmark (default: the cached build)")
+    args = parser.parse_args()
+    path = args.fmu or ensure_fmu()
+    inputs = track_inputs(args.steps)
+    t_fmu, parts = bench_fmu(path, inputs)
+    t_np = bench_numpy(inputs)
+    rate, rate_np = args.steps / t_fmu, args.steps / t_np
+    ratio = t_fmu / t_np
+    print(f"FMU {path}")
+    print(f"FMU2Slave (set 8, doStep, get 3): {rate:10.0f} steps/s  ({1e6 / rate:.2f} us/step)")
+    for name, sec in parts.items():
+        print(f"    {name:<11} alone: {1e6 * sec:6.2f} us/call")
+    print(
+        f"bare numpy loop, same system:     {rate_np:10.0f} steps/s  ({1e6 / rate_np:.2f} us/step)"
+    )
+    print(f"ratio FMU / numpy time: {ratio:.2f}")
+    ok_rate, ok_ratio = rate >= TARGET_RATE, ratio <= TARGET_RATIO
+    print(f"target >= {TARGET_RATE:.0f} steps/s: {'PASS' if ok_rate else 'FAIL'}")
+    print(f"target ratio <= {TARGET_RATIO:g}: {'PASS' if ok_ratio else 'FAIL'}")
+
+
+if __name__ == "__main__":
+    main()
