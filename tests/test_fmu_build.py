@@ -104,3 +104,18 @@ def test_cli_build_into_a_file_fails_cleanly(tmp_path, capsys):
     blocker.write_text("x")
     assert main(["build", "--out", str(blocker)]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_ensure_fmu_builds_once_reuses_and_repairs(tmp_path, monkeypatch):
+    from fmu_carbody import fmu
+
+    monkeypatch.setenv(fmu.CACHE_ENV, str(tmp_path / "cache"))
+    first = fmu.ensure_fmu()
+    assert first.is_file() and first.parent.parent == tmp_path / "cache"
+    assert fmu.source_digest()[:16] in first.parent.name  # keyed on version + sources
+    stamp = first.stat().st_mtime_ns
+    assert fmu.ensure_fmu() == first and first.stat().st_mtime_ns == stamp  # reused
+    first.write_bytes(b"not a zip")  # a damaged entry is rebuilt, not returned
+    again = fmu.ensure_fmu()
+    assert again == first and validate_fmu(str(again)) == []
+    assert not list(first.parent.glob("*.part"))  # atomic write leaves no partial files
