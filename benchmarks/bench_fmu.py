@@ -81,6 +81,74 @@ def bench_fmu(path, inputs) -> tuple[float, dict[str, float]]:
     return elapsed, parts
 
 
+_EMPTY_SLAVE = """
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.variables import Real
+
+
+class CarbodyBenchEmpty(Fmi2Slave):
+    \"\"\"Same interface shape (8 inputs, 3 outputs), no work: pythonfmu + fmpy overhead.\"\"\"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._r = [0.0] * 11
+        for i in range(11):
+            causality = Fmi2Causality.input if i < 8 else Fmi2Causality.output
+            self.register_variable(
+                Real(f"v{i}", causality=causality, variability=Fmi2Variability.continuous,
+                     start=0.0 if i < 8 else None, getter=lambda i=i: self._r[i])
+            )
+
+    def do_step(self, current_time, step_size):
+        return True
+
+    def get_real(self, vrs):
+        r = self._r
+        return [r[v] for v in vrs]
+
+    def set_real(self, vrs, values):
+        r = self._r
+        for v, x in zip(vrs, values):
+            r[v] = x
+"""
+
+
+def bench_empty_fmu(inputs) -> float:
+    """Seconds for the same loop through an FMU whose callbacks do nothing."""
+    import tempfile
+    from pathlib import Path
+
+    from pythonfmu.builder import FmuBuilder
+
+    with tempfile.TemporaryDirectory() as tmp:
+        script = Path(tmp) / "carbody_bench_empty_slave.py"
+        script.write_text(_EMPTY_SLAVE, encoding="utf-8")
+        fmu = FmuBuilder.build_FMU(script, dest=tmp)
+        md = read_model_description(str(fmu))
+        s = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=extract(str(fmu)),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+        )
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        vin, vout = list(range(8)), [8, 9, 10]
+        set_real, do_step, get_real = s.setReal, s.doStep, s.getReal
+        t0 = time.perf_counter()
+        t = 0.0
+        for u in inputs:
+            set_real(vin, u)
+            do_step(t, H)
+            get_real(vout)
+            t += H
+        elapsed = time.perf_counter() - t0
+        s.terminate()
+        s.freeInstance()
+    return elapsed
+
+
 def bench_numpy(inputs) -> float:
     vehicle = VerticalVehicle()
     maps = output_maps(vehicle, (0.0, 12.25, 24.5))
@@ -108,6 +176,7 @@ def main() -> None:
     inputs = track_inputs(args.steps)
     t_fmu, parts = bench_fmu(path, inputs)
     t_np = bench_numpy(inputs)
+    t_empty = bench_empty_fmu(inputs)
     rate, rate_np = args.steps / t_fmu, args.steps / t_np
     ratio = t_fmu / t_np
     print(f"FMU {path}")
@@ -118,6 +187,12 @@ def main() -> None:
         f"bare numpy loop, same system:     {rate_np:10.0f} steps/s  ({1e6 / rate_np:.2f} us/step)"
     )
     print(f"ratio FMU / numpy time: {ratio:.2f}")
+    n = args.steps
+    print(
+        f"fixed overhead, empty pythonfmu FMU through FMU2Slave: {n / t_empty:10.0f} steps/s "
+        f"({1e6 * t_empty / n:.2f} us/step): ratio floor empty / numpy = {t_empty / t_np:.2f}"
+    )
+    print(f"this FMU's own work per step: {1e6 * (t_fmu - t_empty) / n:.2f} us")
     ok_rate, ok_ratio = rate >= TARGET_RATE, ratio <= TARGET_RATIO
     print(f"target >= {TARGET_RATE:.0f} steps/s: {'PASS' if ok_rate else 'FAIL'}")
     print(f"target ratio <= {TARGET_RATIO:g}: {'PASS' if ok_ratio else 'FAIL'}")
