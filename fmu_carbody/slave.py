@@ -94,64 +94,31 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._r: list = []
         self._kind: dict[int, int] = {}
         defaults = default_parameter_values()
-        self._param_vr: dict[str, int] = {}
-        for p in PARAMETERS:
-            self._param_vr[p.name] = self._register(
-                _UnitReal(
-                    p.name,
-                    p.unit,
-                    causality=Fmi2Causality.parameter,
-                    variability=Fmi2Variability.fixed,
-                    initial=Fmi2Initial.exact,
-                    description=p.description,
-                    start=p.default,
-                ),
-                _PARAM,
-                float(p.default),
-            )
-        self._nmodes_vr = self._register(
-            Integer(
-                N_MODES_VARIABLE.name,
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.fixed,
-                initial=Fmi2Initial.exact,
-                description=N_MODES_VARIABLE.description,
-                start=int(defaults[N_MODES_VARIABLE.name]),
-            ),
-            _NMODES,
-            int(defaults[N_MODES_VARIABLE.name]),
+        fixed = (Fmi2Causality.parameter, Fmi2Variability.fixed, Fmi2Initial.exact)
+        self._param_vr: dict[str, int] = {
+            p.name: self._register_real(p, _PARAM, fixed, float(p.default)) for p in PARAMETERS
+        }
+        n_modes = int(defaults[N_MODES_VARIABLE.name])
+        var = Integer(
+            N_MODES_VARIABLE.name,
+            causality=fixed[0],
+            variability=fixed[1],
+            initial=fixed[2],
+            description=N_MODES_VARIABLE.description,
+            start=n_modes,
         )
+        self._nmodes_vr = self._register(var, _NMODES, n_modes)
         self._in0 = len(self._r)
         for v in INPUTS:
-            self._register(
-                _UnitReal(
-                    v.name,
-                    v.unit,
-                    causality=Fmi2Causality.input,
-                    variability=Fmi2Variability.continuous,
-                    description=v.description,
-                    start=0.0,
-                ),
-                _INPUT,
-                0.0,
+            self._register_real(
+                v, _INPUT, (Fmi2Causality.input, Fmi2Variability.continuous, None), 0.0
             )
-        self._in1 = len(self._r)
+        self._in1 = self._out0 = len(self._r)
         # Outputs of the default vehicle: names and order do not depend on the parameters.
-        self._out0 = len(self._r)
-        self._output_specs = output_maps(VerticalVehicle(), [p.default for p in PARAMETERS][-3:])
-        for o in self._output_specs:
-            self._register(
-                _UnitReal(
-                    o.name,
-                    o.unit,
-                    causality=Fmi2Causality.output,
-                    variability=Fmi2Variability.continuous,
-                    initial=Fmi2Initial.calculated,
-                    description=o.description,
-                ),
-                _OUTPUT,
-                0.0,
-            )
+        sensors = [p.default for p in PARAMETERS if p.field is None]
+        output = (Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.calculated)
+        for o in output_maps(VerticalVehicle(), sensors):
+            self._register_real(o, _OUTPUT, output, None)
         self._out1 = len(self._r)
         self._real_vrs = frozenset(vr for vr, k in self._kind.items() if k != _NMODES)
         self._input_vrs = frozenset(range(self._in0, self._in1))
@@ -163,6 +130,21 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._n = 0
         self._xu = np.zeros(0)
         self._xy = np.zeros(0)
+
+    def _register_real(self, spec, kind: int, attrs, start) -> int:
+        """Register a Real from an interface :class:`Variable` with (causality, variability,
+        initial) ``attrs``; ``start`` None for calculated outputs (their value starts at 0)."""
+        causality, variability, initial = attrs
+        var = _UnitReal(
+            spec.name,
+            spec.unit,
+            causality=causality,
+            variability=variability,
+            initial=initial,
+            description=spec.description,
+            start=start,
+        )
+        return self._register(var, kind, 0.0 if start is None else start)
 
     def _register(self, var, kind: int, value) -> int:
         vr = len(self.vars)
