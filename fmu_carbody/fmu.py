@@ -71,7 +71,9 @@ class _ScriptModule(_types.ModuleType):
         return super().__getattribute__(name)
 
 
-_sys.modules[__name__].__class__ = _ScriptModule
+_module = _sys.modules.get(__name__)
+if _module is not None:  # pythonfmu's builder also executes this file outside sys.modules
+    _module.__class__ = _ScriptModule
 '''
 
 

@@ -182,6 +182,10 @@ class CarbodyVerticalSlave(Fmi2Slave):
         cs = root.find("CoSimulation")
         root.insert(list(root).index(cs) + 1, units)
 
+        for sv in root.iter("ScalarVariable"):  # pythonfmu's Integer has no min/max
+            if sv.get("name") == N_MODES_VARIABLE.name:
+                sv.find("Integer").attrib.update(min="0", max=str(MAX_MODES))
+
         structure = root.find("ModelStructure")
         for child in list(structure):
             structure.remove(child)

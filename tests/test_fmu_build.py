@@ -31,6 +31,7 @@ def test_model_description_interface(fmu_path):
         assert float(v.start) == pytest.approx(p.default, rel=1e-15)
     n_modes = by_name["flex.n_modes"]
     assert (n_modes.type, n_modes.start, n_modes.variability) == ("Integer", "2", "fixed")
+    assert (n_modes.min, n_modes.max) == ("0", "4")
     for v in INPUTS:
         assert (by_name[v.name].causality, by_name[v.name].unit) == ("input", v.unit)
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
