@@ -232,3 +232,31 @@ def test_instantiation_keeps_reference_counts_balanced(fmu_path):
     for s in live:
         s.close()
     assert sys.getrefcount(module_dict) == before
+
+
+def test_two_different_builds_load_side_by_side(fmu_path, fmpy_run, tmp_path, monkeypatch):
+    """Module names are unique per build: a second build (another digest, as another version
+    would have) runs in the same process next to the first without sharing its modules."""
+    from fmu_carbody import fmu
+
+    monkeypatch.setattr(fmu, "source_digest", lambda: "0123456789ab" + "f" * 52)
+    other = fmu.build_fmu(tmp_path / "other")
+    with zipfile.ZipFile(other) as zf:
+        module = zf.read("resources/slavemodule.txt").decode().strip()
+    assert module == "carbodyvertical_slave_0123456789ab"
+    a, b = Slave(fmu_path, name="first"), Slave(other, name="second")
+    vin = [a.vr[n] for n in TRACK_Z + TRACK_DZ]
+    vout = [a.vr[n] for n in ACC]
+    rows_a, rows_b = [], []
+    try:
+        for k in range(N):
+            for s, rows in ((a, rows_a), (b, rows_b)):
+                s.fmu.setReal(vin, _inputs(k))
+                s.fmu.doStep(k * H, H)
+                rows.append(s.fmu.getReal(vout))
+    finally:
+        a.close()
+        b.close()
+    np.testing.assert_array_equal(np.array(rows_a), fmpy_run)
+    np.testing.assert_array_equal(np.array(rows_b), fmpy_run)
+    assert module in sys.modules
