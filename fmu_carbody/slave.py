@@ -208,6 +208,8 @@ class CarbodyVerticalSlave(Fmi2Slave):
             self._configure()
         except FmuParameterError as exc:
             self._fail(f"invalid parameter: {exc}")
+        except ValueError as exc:
+            self._fail(f"initialisation failed: {exc}")
         except Exception as exc:  # nothing may escape a callback
             self._fail(f"initialisation failed: {exc!r}")
 
@@ -234,7 +236,10 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._xy = np.zeros(n + len(maps))
         u0 = np.array(self._r[self._in0 : self._in1], dtype=float)
         if not np.all(np.isfinite(u0)):
-            raise FmuParameterError("(inputs)", "initial inputs must be finite")
+            bad = [
+                f"{INPUTS[j].name} = {float(v)!r}" for j, v in enumerate(u0) if not math.isfinite(v)
+            ]
+            raise ValueError(f"initial inputs must be finite: {', '.join(bad)}")
         # Rest (ẏ = 0, ż_w = 0) on the initial track and forces: x = −A⁻¹ B u_static.
         u_static = u0.copy()
         u_static[4:8] = 0.0

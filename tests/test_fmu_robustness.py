@@ -86,6 +86,15 @@ def test_non_finite_input_is_discarded_and_leaves_the_state(fmu_path, bad):
         slave.close()
 
 
+def test_non_finite_initial_input_fails_initialisation_by_name(fmu_path):
+    slave = Slave(fmu_path, start={"actuator.force[2]": float("nan")})
+    try:
+        assert "actuator.force[2] = nan" in slave.errors()[0]
+        assert slave.step(0.0, 1e-3) == 2
+    finally:
+        slave.close()
+
+
 @pytest.mark.parametrize("h", [0.0, -1e-3, float("nan")])
 def test_non_positive_step_is_refused(fmu_path, h):
     slave = Slave(fmu_path)
