@@ -119,11 +119,20 @@ the interval that <em>starts</em> at each row, as above, or drive
 
 <h2>Use from libcosim (libcosimpy)</h2>
 <pre>from libcosimpy.CosimExecution import CosimExecution
-ex = CosimExecution.from_step_size(step_size=int(1e6))   # 1 ms in ns
-idx = ex.add_local_slave(CosimLocalSlave.create("CarbodyVertical.fmu", "car"))
-ex.step(1000)</pre>
-<p>Real values are set and read through the value references listed in
-modelDescription.xml.</p>
+from libcosimpy.CosimManipulator import CosimManipulator
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
+h = 1e-3
+ex = CosimExecution.from_step_size(step_size=round(h * 1e9))   # nanoseconds
+car = ex.add_local_slave(CosimLocalSlave(fmu_path="CarbodyVertical.fmu", instance_name="car"))
+inputs = CosimManipulator.create_override(); ex.add_manipulator(inputs)
+outputs = CosimObserver.create_last_value(); ex.add_observer(outputs)
+for k in range(1000):
+    inputs.slave_real_values(car, vr_track, z_and_dz_at_step_k)   # value references
+    ex.step(1)
+    acc = outputs.last_real_values(car, vr_acc)</pre>
+<p>Value references are those of modelDescription.xml. libcosim loads the FMU in the
+Python process that runs libcosimpy, so numpy and scipy must be importable there.</p>
 
 <h2>Use from a C/C++ host</h2>
 <p>The binary <code>binaries/linux64/CarbodyVertical.so</code> embeds a Python interpreter
