@@ -108,15 +108,18 @@ def test_non_positive_step_is_refused(fmu_path, h):
         slave.close()
 
 
-def test_log_messages_escape_percent(fmu_path):
-    slave = Slave(fmu_path, start={"flex.damping_ratio[1]": 1.0})
-    try:
-        # fmpy formats nothing, so the escaped text arrives with "%%" where a "%" was meant;
-        # an unescaped "%" would be a printf conversion for a C logger.
-        msg = slave.errors()[0]
-        assert "%" not in msg.replace("%%", "")
-    finally:
-        slave.close()
+def test_log_messages_escape_percent():
+    """Hosts format FMU log messages printf-style (DESIGN.md §6): a literal % must arrive as %%."""
+    from fmu_carbody.slave import CarbodyVerticalSlave
+
+    slave = CarbodyVerticalSlave(instance_name="pct")
+    slave.set_real([slave._param_vr["flex.damping_ratio[1]"]], [1.5])
+    slave.exit_initialization_mode()  # fails: ξ outside [0, 1); message has no %
+    slave._error("damping 150% of critical, %s %d")
+    messages = [m.msg for m in slave.log_queue]
+    assert messages[-1] == "damping 150%% of critical, %%s %%d"
+    assert all("%" not in m.replace("%%", "") for m in messages)
+    assert "flex.damping_ratio[1]" in messages[0]
 
 
 def test_reset_restores_a_clean_instance(fmu_path):
@@ -198,3 +201,24 @@ def test_defaults_match_vehicle_parameters():
     assert params == VehicleParameters()
     assert sensors == (0.0, 12.25, 24.5)
     assert len(INPUT_NAMES) == 10
+
+
+def test_misuse_is_logged_and_survived(fmu_path):
+    """Bad value references, writes to outputs and late parameter changes never raise inside
+    the FMU (pythonfmu would turn that into fmi2Fatal); each is logged and ignored."""
+    slave = Slave(fmu_path)
+    try:
+        x = slave.get(["carbody.z"])
+        assert slave.fmu.getReal([9999]) == [0.0]
+        slave.fmu.setReal([slave.vr["carbody.acc_centre"]], [1.0])
+        slave.fmu.setReal([slave.vr["carbody.mass"]], [1.0])  # fixed after initialisation
+        slave.fmu.setInteger([slave.vr["flex.n_modes"]], [0])
+        assert slave.fmu.getInteger([slave.vr["flex.n_modes"]]) == [2]
+        errors = slave.errors()
+        assert "9999" in errors[0]
+        assert "carbody.acc_centre" in errors[1] and "not settable" in errors[1]
+        assert "carbody.mass" in errors[2] and "fmi2Reset" in errors[2]
+        assert "flex.n_modes" in errors[3]
+        assert slave.step(0.0, 1e-3) == 0 and slave.get(["carbody.z"]) == x
+    finally:
+        slave.close()
