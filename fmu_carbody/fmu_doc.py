@@ -59,7 +59,8 @@ stiffnesses and lengths, l<sub>w</sub> &lt; l<sub>b</sub>, l<sub>b</sub> + l<sub
 L/2, damping ratios in [0, 1), positive bending frequencies; sensors outside the carbody;
 <code>flex.n_modes</code> outside 0..4) are reported through the FMU logger at
 exitInitializationMode, naming the parameter. Every following doStep returns fmi2Discard and
-the instance is terminated; <code>fmi2Reset</code> restores a clean instance.</p>
+the instance is terminated (<code>status.terminated</code> reads true);
+<code>fmi2Reset</code> restores a clean instance.</p>
 
 <h2>Inputs</h2>
 {_table(inputs, ("name", "unit", "meaning"))}
@@ -148,6 +149,8 @@ usual: fmi2Instantiate with the resource location <code>file:///path/to/resource
 fmi2SetupExperiment, fmi2EnterInitializationMode, fmi2ExitInitializationMode, per step
 fmi2SetReal / fmi2DoStep / fmi2GetReal, then fmi2Terminate and fmi2FreeInstance.</p>
 <p>pythonfmu does not implement fmi2GetStatus/fmi2GetBooleanStatus: a host learns that an
-instance is terminated from the fmi2Discard of doStep and the logged message.</p>
+instance is terminated from the fmi2Discard of doStep, the logged message, and the Boolean
+local variable <code>status.terminated</code> (fmi2GetBoolean), which stays true until
+fmi2Reset.</p>
 </body></html>
 """

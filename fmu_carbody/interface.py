@@ -30,6 +30,7 @@ __all__ = [
     "MAX_MODES",
     "N_SENSORS",
     "PARAMETERS",
+    "TERMINATED_VARIABLE",
     "UNITS",
     "FmuParameterError",
     "OutputMap",
@@ -158,6 +159,13 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     *_sensor_parameters(),
 )
 N_MODES_VARIABLE = Variable("flex.n_modes", "", "number of carbody bending modes n (0..4)")
+#: Boolean local variable: true once the instance is terminated by an error (a stand-in for
+#: fmi2GetBooleanStatus(fmi2Terminated), which pythonfmu does not implement).
+TERMINATED_VARIABLE = Variable(
+    "status.terminated",
+    "",
+    "true once an error terminated the instance: every doStep returns fmi2Discard until fmi2Reset",
+)
 
 #: Inputs in the model's input order u = [z_w1..4, ż_w1..4, F_1, F_2].
 INPUTS: tuple[Variable, ...] = (

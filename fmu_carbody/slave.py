@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 from pythonfmu.enums import Fmi2Initial, Fmi2Status  # noqa: E402
-from pythonfmu.variables import Integer, Real  # noqa: E402
+from pythonfmu.variables import Boolean, Integer, Real  # noqa: E402
 
 from .discrete import DiscreteVehicle  # noqa: E402
 from .interface import (  # noqa: E402
@@ -45,6 +45,7 @@ from .interface import (  # noqa: E402
     MAX_MODES,
     N_MODES_VARIABLE,
     PARAMETERS,
+    TERMINATED_VARIABLE,
     UNITS,
     FmuParameterError,
     default_parameter_values,
@@ -56,7 +57,7 @@ from .model import VerticalVehicle  # noqa: E402
 
 __all__ = ["CarbodyVerticalSlave"]
 
-_PARAM, _NMODES, _INPUT, _OUTPUT = range(4)
+_PARAM, _NMODES, _INPUT, _OUTPUT, _STATUS = range(5)
 
 
 class _UnitReal(Real):
@@ -120,7 +121,17 @@ class CarbodyVerticalSlave(Fmi2Slave):
         for o in output_maps(VerticalVehicle(), sensors):
             self._register_real(o, _OUTPUT, output, None)
         self._out1 = len(self._r)
-        self._real_vrs = frozenset(vr for vr, k in self._kind.items() if k != _NMODES)
+        var = Boolean(
+            TERMINATED_VARIABLE.name,
+            causality=Fmi2Causality.local,
+            variability=Fmi2Variability.discrete,
+            initial=Fmi2Initial.calculated,
+            description=TERMINATED_VARIABLE.description,
+        )
+        self._terminated_vr = self._register(var, _STATUS, False)
+        self._real_vrs = frozenset(
+            vr for vr, k in self._kind.items() if k in (_PARAM, _INPUT, _OUTPUT)
+        )
         self._input_vrs = frozenset(range(self._in0, self._in1))
         self._initialised = False
         self._failed: str | None = None
@@ -375,15 +386,23 @@ class CarbodyVerticalSlave(Fmi2Slave):
             self._error(f"fmi2SetInteger failed: {exc!r}")
 
     def get_boolean(self, vrs):
-        self._error(f"fmi2GetBoolean: this FMU has no Boolean variables (asked for {list(vrs)})")
-        return [False] * len(vrs)
+        try:
+            out = []
+            for vr in vrs:
+                if vr != self._terminated_vr:
+                    self._error(f"fmi2GetBoolean: no Boolean variable with value reference {vr}")
+                out.append(vr == self._terminated_vr and self._failed is not None)
+            return out
+        except Exception as exc:
+            self._error(f"fmi2GetBoolean failed: {exc!r}")
+            return [False] * len(vrs)
 
     def get_string(self, vrs):
         self._error(f"fmi2GetString: this FMU has no String variables (asked for {list(vrs)})")
         return [""] * len(vrs)
 
     def set_boolean(self, vrs, values):
-        self._error("fmi2SetBoolean: this FMU has no Boolean variables")
+        self._error("fmi2SetBoolean: status.terminated is computed by the FMU, not settable")
 
     def set_string(self, vrs, values):
         self._error("fmi2SetString: this FMU has no String variables")

@@ -50,11 +50,15 @@ def test_invalid_parameter_is_logged_then_discard_then_reset_recovers(fmu_path, 
         for k in range(3):  # every following doStep: discard, terminated
             assert slave.step(k * 1e-3, 1e-3) == 2
         assert "doStep refused" in slave.errors()[-1] and name in slave.errors()[-1]
+        terminated = [slave.vr["status.terminated"]]
+        assert slave.fmu.getBoolean(terminated) == [True]
         slave.fmu.reset()
+        assert slave.fmu.getBoolean(terminated) == [False]
         slave.initialize({})
         before = len(slave.errors())
         rows = _steps(slave, 0, 5)
         assert len(slave.errors()) == before and np.all(np.isfinite(rows))
+        assert slave.fmu.getBoolean(terminated) == [False]
     finally:
         slave.close()
 
