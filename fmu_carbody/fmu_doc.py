@@ -49,7 +49,8 @@ angle is positive when the front rises. x is measured from the <em>leading</em> 
 carbody (0 &le; x &le; L). Wheelsets 1..4 run from leading to trailing; bogie 1 leads.</li>
 <li>Array indices are 1-based (structured names, e.g. <code>track.z[1]</code>).</li>
 <li>The state starts at rest in static equilibrium with the inputs set before
-exitInitializationMode (all zero by default).</li>
+exitInitializationMode (all zero by default). In initialisation mode the outputs already
+show that equilibrium for the parameters and inputs set so far (InitialUnknowns).</li>
 </ul>
 
 <h2>Parameters (fixed: set them before exitInitializationMode)</h2>

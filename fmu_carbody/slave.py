@@ -235,16 +235,13 @@ class CarbodyVerticalSlave(Fmi2Slave):
         values[N_MODES_VARIABLE.name] = r[self._nmodes_vr]
         return values
 
-    def _configure(self) -> None:
-        """Build the model from the parameters; start at rest in static equilibrium."""
+    def _build(self) -> tuple[DiscreteVehicle, np.ndarray]:
+        """Model of the current parameters and its rest state in static equilibrium with the
+        current inputs (no side effects). Raises FmuParameterError / ValueError."""
         params, sensors = parameters_from_values(self._parameter_values())
         vehicle = VerticalVehicle(params)
         maps = output_maps(vehicle, sensors)
-        self._discrete = DiscreteVehicle(vehicle, {o.name: (o.C, o.D) for o in maps})
-        self._G = {}
-        n = self._n = self._discrete.n_states
-        self._xu = np.zeros(n + len(INPUTS))
-        self._xy = np.zeros(n + len(maps))
+        discrete = DiscreteVehicle(vehicle, {o.name: (o.C, o.D) for o in maps})
         u0 = np.array(self._r[self._in0 : self._in1], dtype=float)
         if not np.all(np.isfinite(u0)):
             bad = [
@@ -254,10 +251,30 @@ class CarbodyVerticalSlave(Fmi2Slave):
         # Rest (ẏ = 0, ż_w = 0) on the initial track and forces: x = −A⁻¹ B u_static.
         u_static = u0.copy()
         u_static[4:8] = 0.0
-        self._xu[:n] = -np.linalg.solve(vehicle.A, vehicle.B @ u_static)
+        return discrete, -np.linalg.solve(vehicle.A, vehicle.B @ u_static)
+
+    def _configure(self) -> None:
+        """Build the model from the parameters; start at rest in static equilibrium."""
+        self._discrete, x0 = self._build()
+        self._G = {}
+        n = self._n = self._discrete.n_states
+        self._xu = np.zeros(n + len(INPUTS))
+        self._xy = np.zeros(n + self._discrete.C.shape[0])
+        self._xu[:n] = x0
         self._failed = None
         self._initialised = True
         self._refresh_outputs()
+
+    def _initial_outputs(self) -> None:
+        """Outputs during initialisation mode (InitialUnknowns): those of the equilibrium the
+        instance will start from, for the parameters and inputs set so far. Invalid values
+        leave them 0 here; they are reported at exitInitializationMode."""
+        try:
+            discrete, x0 = self._build()
+        except ValueError:
+            return
+        u = np.array(self._r[self._in0 : self._in1], dtype=float)
+        self._r[self._out0 : self._out1] = (discrete.C @ x0 + discrete.D @ u).tolist()
 
     def _refresh_outputs(self) -> None:
         """Outputs y = C x + D u with the inputs as currently set."""
@@ -321,7 +338,10 @@ class CarbodyVerticalSlave(Fmi2Slave):
                 bad = [vr for vr in vrs if vr not in self._real_vrs]
                 self._error(f"fmi2GetReal: no Real variable with value reference(s) {bad}")
                 return [0.0] * len(vrs)
-            if self._dirty:
+            if not self._initialised:
+                if any(self._kind[vr] == _OUTPUT for vr in vrs):
+                    self._initial_outputs()
+            elif self._dirty:
                 self._refresh_outputs()
             r = self._r
             return [r[vr] for vr in vrs]

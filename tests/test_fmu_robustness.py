@@ -226,3 +226,28 @@ def test_misuse_is_logged_and_survived(fmu_path):
         assert slave.step(0.0, 1e-3) == 0 and slave.get(["carbody.z"]) == x
     finally:
         slave.close()
+
+
+def test_outputs_in_initialisation_mode_are_those_of_the_start_state(fmu_path):
+    """InitialUnknowns: in initialisation mode the outputs already reflect the parameters and
+    inputs set so far (static equilibrium on the initial track, lifted by a held force)."""
+    slave = Slave(fmu_path, init=False)
+    try:
+        slave.fmu.setupExperiment(startTime=0.0)
+        slave.fmu.enterInitializationMode()
+        slave.set({"track.z[1]": 0.01, "track.z[2]": 0.01, "track.z[3]": 0.01, "track.z[4]": 0.01})
+        assert slave.get(["carbody.z", "bogie2.z"]) == pytest.approx([0.01, 0.01], rel=1e-12)
+        slave.set({"actuator.force[1]": 4e3, "actuator.force[2]": 4e3})
+        lift = slave.get(["carbody.z"])[0] - 0.01
+        bogie = slave.get(["bogie1.z"])[0]
+        slave.fmu.exitInitializationMode()
+        assert slave.get(["carbody.z"])[0] - 0.01 == pytest.approx(lift, rel=1e-12)
+        assert slave.step(0.0, 1e-3) == 0
+        assert slave.get(["carbody.acc_centre"])[0] == pytest.approx(0.0, abs=1e-12)
+    finally:
+        slave.close()
+    # The actuator and the secondary spring it parallels form an internal pair: the carbody
+    # rises by F/k_s while the bogies, whose net load is unchanged, stay on the track.
+    p = VehicleParameters()
+    assert lift == pytest.approx(4e3 / p.secondary_stiffness, rel=1e-9)
+    assert bogie == pytest.approx(0.01, rel=1e-12)
