@@ -54,6 +54,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_build(args: argparse.Namespace) -> int:
+    from .fmu import build_fmu
+
+    path = build_fmu(args.out)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fmu-carbody",
@@ -87,6 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="coarse grids (pipeline check only)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("build", help="build the CarbodyVertical.fmu co-simulation FMU")
+    p.add_argument("--out", metavar="DIR", default="dist", help="output directory (default: dist)")
+    p.set_defaults(func=_cmd_build)
     return parser
 
 
