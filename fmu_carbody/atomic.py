@@ -1,0 +1,59 @@
+"""Atomic file writes: a temporary file in the target's folder, then :func:`os.replace`.
+
+An interrupted write (exception, Ctrl-C, killed process) therefore never leaves a
+half-written file under the final name: either the old file (or none) or the complete new
+one is there. The temporary file is removed when the write fails.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+__all__ = ["atomic_write"]
+
+# Read once at import: os.umask can only be read by setting it.
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path, mode: str = "w", **open_kwargs: object) -> Iterator[IO]:
+    """Open a temporary file next to ``path`` and rename it to ``path`` on success.
+
+    Parameters
+    ----------
+    path : str or Path
+        Final file name. Its folder must exist.
+    mode : {"w", "wb"}
+        Text or binary mode. Text mode defaults to UTF-8 and ``newline=""`` unless given.
+
+    Yields
+    ------
+    file object
+        Write to it; it is flushed, fsynced and renamed when the ``with`` block ends without
+        an exception, and deleted otherwise.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"mode = {mode!r}: must be 'w' or 'wb'")
+    path = Path(path)
+    if mode == "w":
+        open_kwargs.setdefault("encoding", "utf-8")
+        open_kwargs.setdefault("newline", "")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        # mkstemp makes the file private (0600); give it the permissions open() would.
+        os.chmod(tmp, 0o666 & ~_UMASK)
+        with os.fdopen(fd, mode, **open_kwargs) as fh:  # type: ignore[call-overload]
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,350 @@
+"""Spatial track profiles and their sampling by the four wheelsets (DESIGN.md §3.3).
+
+A :class:`TrackProfile` is the vertical irregularity z(s) [m] along the track distance s [m],
+held as a C¹ piecewise-cubic interpolant: a cubic Hermite spline when the slope dz/ds is known
+(synthesised profiles carry their exact spectral derivative), a not-a-knot cubic spline
+otherwise (measured profiles read by :func:`read_profile`).
+
+:func:`wheelset_inputs` samples one profile at every wheelset. The vehicle runs towards −x
+(DESIGN.md §2.1), so wheelset 1 leads: at time t it is at s₁(t) = s₀ + V t and wheelset j is
+d_j = x_wj − x_w1 behind it, at s_j(t) = s₁(t) − d_j. Hence z_wj(t) = z_w1(t − τ_j) with
+τ_j = d_j / V exactly, and ż_wj = V dz/ds(s_j) from the same interpolant. The start s₀ puts
+the trailing wheelset on the first point of the profile at t = 0.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
+
+from ..atomic import atomic_write
+from ..parameters import VehicleParameters
+
+__all__ = [
+    "TrackProfile",
+    "WheelsetInputs",
+    "read_profile",
+    "required_length",
+    "wheelset_inputs",
+    "write_profile",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class TrackProfile:
+    """Vertical track irregularity z(s) along the track.
+
+    Parameters
+    ----------
+    distance : array_like, shape (n,)
+        Track distance s [m], strictly increasing, n ≥ 4.
+    elevation : array_like, shape (n,)
+        Vertical irregularity z [m] at ``distance``, positive upward.
+    slope : array_like, shape (n,), optional
+        dz/ds [m/m] at ``distance`` when known exactly (then the interpolant is a cubic Hermite
+        spline); otherwise a not-a-knot cubic spline through the points.
+    source : str
+        Where the profile came from (a file name or a synthesis description), used in errors.
+    last_line : int, optional
+        Line of ``source`` holding the last point (for error messages about measured files).
+    band : (float, float), optional
+        Wavenumber band [rad/m] of a synthesised profile (see :func:`synthesise_profile`).
+    """
+
+    distance: NDArray[np.float64]
+    elevation: NDArray[np.float64]
+    slope: NDArray[np.float64] | None = None
+    source: str = "profile"
+    last_line: int | None = None
+    band: tuple[float, float] | None = None
+    _spline: PPoly = field(init=False, repr=False)
+    _derivative: PPoly = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        s = np.asarray(self.distance, dtype=float)
+        z = np.asarray(self.elevation, dtype=float)
+        if s.ndim != 1 or z.shape != s.shape:
+            raise ValueError(
+                f"{self.source}: distance and elevation must be 1-D arrays of one length, "
+                f"got shapes {s.shape} and {z.shape}"
+            )
+        if s.size < 4:
+            raise ValueError(f"{self.source}: a profile needs at least 4 points, got {s.size}")
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(z))):
+            raise ValueError(f"{self.source}: distance and elevation must be finite")
+        steps = np.diff(s)
+        if np.any(steps <= 0.0):
+            k = int(np.argmax(steps <= 0.0))
+            raise ValueError(
+                f"{self.source}: distance must be strictly increasing, but point {k + 1} "
+                f"(s = {s[k + 1]!r} m) does not exceed point {k} (s = {s[k]!r} m)"
+            )
+        if self.slope is None:
+            spline: PPoly = CubicSpline(s, z, bc_type="not-a-knot", extrapolate=False)
+        else:
+            dz = np.asarray(self.slope, dtype=float)
+            if dz.shape != s.shape or not np.all(np.isfinite(dz)):
+                raise ValueError(f"{self.source}: slope must be finite and shaped like distance")
+            spline = CubicHermiteSpline(s, z, dz, extrapolate=False)
+            object.__setattr__(self, "slope", dz)
+        object.__setattr__(self, "distance", s)
+        object.__setattr__(self, "elevation", z)
+        object.__setattr__(self, "_spline", spline)
+        object.__setattr__(self, "_derivative", spline.derivative())
+
+    @property
+    def start(self) -> float:
+        """First distance s [m]."""
+        return float(self.distance[0])
+
+    @property
+    def end(self) -> float:
+        """Last distance s [m]."""
+        return float(self.distance[-1])
+
+    def __call__(self, s: ArrayLike) -> NDArray[np.float64]:
+        """z(s) [m] at distances ``s`` [m] inside [start, end]."""
+        return self._evaluate(self._spline, s)
+
+    def gradient(self, s: ArrayLike) -> NDArray[np.float64]:
+        """dz/ds [m/m] at distances ``s`` [m] inside [start, end]."""
+        return self._evaluate(self._derivative, s)
+
+    def _evaluate(self, poly: PPoly, s: ArrayLike) -> NDArray[np.float64]:
+        sa = np.asarray(s, dtype=float)
+        lo, hi = float(np.min(sa)), float(np.max(sa))
+        # A relative slack of a few ulps lets a run end exactly on the last point.
+        slack = 8 * np.finfo(float).eps * max(abs(self.start), abs(self.end), 1.0)
+        if lo < self.start - slack or hi > self.end + slack:
+            raise ValueError(
+                f"{self.source}: distances [{lo:.6g}, {hi:.6g}] m lie outside the profile "
+                f"[{self.start:.6g}, {self.end:.6g}] m"
+            )
+        return poly(np.clip(sa, self.start, self.end))
+
+
+@dataclass(frozen=True, eq=False)
+class WheelsetInputs:
+    """The track input of the four wheelsets at the communication times of a run.
+
+    Attributes
+    ----------
+    time : ndarray, shape (n + 1,)
+        Communication times t_k [s], t_0 = 0.
+    z : ndarray, shape (n + 1, 4)
+        z_wj(t_k) [m], wheelset 1 (leading) first.
+    velocity : ndarray, shape (n + 1, 4)
+        ż_wj(t_k) = V dz/ds [m/s] of the profile (the instantaneous derivative).
+    chord_slope : ndarray, shape (n + 1, 4)
+        (z_{k+1} − z_k) / (t_{k+1} − t_k) [m/s]: the ``track.dz`` the host passes for the step
+        from t_k, so that the FMU integrates the piecewise-linear track exactly (DESIGN.md §6).
+        The last row, after which no step is taken, holds ``velocity``.
+    speed : float
+        V [m/s].
+    offsets : tuple of float
+        d_j = x_wj − x_w1 [m]; τ_j = d_j / V.
+    start : float
+        s₁(0) [m], the distance of wheelset 1 at t = 0.
+    source : str
+        Description of the profile.
+    """
+
+    time: NDArray[np.float64]
+    z: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    chord_slope: NDArray[np.float64]
+    speed: float
+    offsets: tuple[float, float, float, float]
+    start: float
+    source: str
+
+    @property
+    def delays(self) -> tuple[float, ...]:
+        """τ_j = d_j / V [s]."""
+        return tuple(d / self.speed for d in self.offsets)
+
+
+def _offsets(params: VehicleParameters) -> tuple[float, float, float, float]:
+    x = params.wheelset_positions
+    return tuple(xj - x[0] for xj in x)  # type: ignore[return-value]
+
+
+def _check_speed(speed: float) -> float:
+    speed = float(speed)
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f"speed = {speed!r}: must be a positive finite value in m/s")
+    return speed
+
+
+def required_length(params: VehicleParameters, speed: float, duration: float) -> float:
+    """Profile length [m] a run needs: V T for the leading wheelset plus d₄ behind it.
+
+    Parameters
+    ----------
+    params : VehicleParameters
+        Vehicle (wheelset positions).
+    speed : float
+        V [m/s].
+    duration : float
+        T [s].
+    """
+    speed = _check_speed(speed)
+    duration = float(duration)
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration = {duration!r}: must be a positive finite time in s")
+    return speed * duration + _offsets(params)[-1]
+
+
+def wheelset_inputs(
+    profile: TrackProfile,
+    params: VehicleParameters,
+    speed: float,
+    time: ArrayLike,
+) -> WheelsetInputs:
+    """Sample ``profile`` at the four wheelsets running at ``speed`` (exact delays).
+
+    Parameters
+    ----------
+    profile : TrackProfile
+        The track.
+    params : VehicleParameters
+        Vehicle (wheelset positions, DESIGN.md §2.1).
+    speed : float
+        V [m/s].
+    time : array_like, shape (n + 1,)
+        Strictly increasing communication times t_k [s] starting at 0.
+
+    Returns
+    -------
+    WheelsetInputs
+
+    Raises
+    ------
+    ValueError
+        If the profile is shorter than the run, naming its source and last line.
+    """
+    V = _check_speed(speed)
+    t = np.asarray(time, dtype=float)
+    if t.ndim != 1 or t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
+        raise ValueError("time must be a strictly increasing 1-D array of ≥ 2 times from t = 0")
+    d = np.asarray(_offsets(params))
+    s1_0 = profile.start + d[-1]
+    needed = s1_0 + V * t[-1]
+    if needed > profile.end * (1 + 1e-12) + 1e-9:
+        where = f", line {profile.last_line}" if profile.last_line is not None else ""
+        raise ValueError(
+            f"{profile.source}{where}: profile shorter than the run: it ends at "
+            f"s = {profile.end:.6g} m but {t[-1]:.6g} s at {V:.6g} m/s from "
+            f"s = {profile.start:.6g} m need s up to {needed:.6g} m "
+            f"(V T + wheelset spacing {d[-1]:.6g} m)"
+        )
+    s = s1_0 + V * t[:, None] - d[None, :]
+    z = profile(s)
+    vel = V * profile.gradient(s)
+    chord = np.empty_like(z)
+    chord[:-1] = np.diff(z, axis=0) / np.diff(t)[:, None]
+    chord[-1] = vel[-1]
+    return WheelsetInputs(
+        time=t,
+        z=z,
+        velocity=vel,
+        chord_slope=chord,
+        speed=V,
+        offsets=tuple(float(x) for x in d),  # type: ignore[arg-type]
+        start=float(s1_0),
+        source=profile.source,
+    )
+
+
+def _number(cell: str) -> float | None:
+    try:
+        value = float(cell)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def read_profile(path: str | Path) -> TrackProfile:
+    """Read a measured profile: CSV of distance [m] and vertical irregularity [m].
+
+    The file has two comma-separated columns per line; further columns are ignored. The first
+    non-blank line may be a header (a line with no number in its first two cells).
+    Blank lines and lines starting with ``#`` are skipped.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+
+    Returns
+    -------
+    TrackProfile
+        With ``source`` = the path and ``last_line`` = the line of the last point.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the line and the problem: a missing column, a non-numeric (or
+        non-finite) cell, a distance that does not increase, or fewer than 4 points.
+    OSError
+        If the file cannot be read.
+    """
+    path = Path(path)
+    s: list[float] = []
+    z: list[float] = []
+    last = 0
+    header_allowed = True
+    with path.open(newline="", encoding="utf-8") as fh:
+        for lineno, row in enumerate(csv.reader(fh), start=1):
+            cells = [c.strip() for c in row]
+            if not any(cells) or cells[0].startswith("#"):
+                continue
+            values = [_number(c) for c in cells[:2]]
+            # A header is a first line without any number in its first two cells.
+            is_header = header_allowed and all(v is None for v in values)
+            header_allowed = False
+            if is_header:
+                continue
+            if len(cells) < 2 or cells[1] == "":  # (values has 2 entries from here on)
+                raise ValueError(
+                    f"{path}, line {lineno}: missing column: expected 2 values "
+                    f"(distance [m], irregularity [m]), got {len([c for c in cells if c])}"
+                )
+            for name, cell, value in zip(
+                ("distance", "irregularity"), cells[:2], values, strict=True
+            ):
+                if value is None:
+                    raise ValueError(
+                        f"{path}, line {lineno}: {name} {cell!r} is not a finite number"
+                    )
+            if s and values[0] <= s[-1]:  # type: ignore[operator]
+                raise ValueError(
+                    f"{path}, line {lineno}: distance {values[0]!r} m does not increase "
+                    f"(previous point is at {s[-1]!r} m)"
+                )
+            s.append(values[0])  # type: ignore[arg-type]
+            z.append(values[1])  # type: ignore[arg-type]
+            last = lineno
+    if len(s) < 4:
+        raise ValueError(f"{path}, line {last}: a profile needs at least 4 points, got {len(s)}")
+    return TrackProfile(np.array(s), np.array(z), source=str(path), last_line=last)
+
+
+def write_profile(profile: TrackProfile, path: str | Path) -> Path:
+    """Write ``profile`` as a CSV readable by :func:`read_profile` (atomically).
+
+    Values are written with 17 significant digits, so reading the file back gives the same
+    points bit for bit.
+    """
+    path = Path(path)
+    data = np.column_stack([profile.distance, profile.elevation])
+    with atomic_write(path) as fh:
+        fh.write("distance_m,irregularity_m\n")
+        np.savetxt(fh, data, fmt="%.17g", delimiter=",")
+    return path

@@ -1,0 +1,168 @@
+"""Seeded synthesis of a spatial track profile from a spectrum (DESIGN.md §3.3).
+
+The profile is a random-phase harmonic sum on the harmonics Ω_k = k ΔΩ, ΔΩ = 2π/L_p, of a
+period L_p equal to the requested length::
+
+    z(s) = Σ_k a_k cos(Ω_k s + φ_k),   a_k = √(2 S_v(Ω_k) ΔΩ),   φ_k ~ U[0, 2π) (seeded),
+
+for Ω_min ≤ Ω_k ≤ Ω_max. Its mean square over the period is exactly Σ a_k²/2 = Σ S_v(Ω_k) ΔΩ,
+the midpoint rule of the band-limited variance ∫ S_v dΩ over [Ω_min − ΔΩ/2, Ω_max + ΔΩ/2]
+(:attr:`TrackProfile.band`), and it is Gaussian to a good approximation (many harmonics per
+resolvable band). The sum is evaluated by one inverse real FFT on a grid of ≥ 16 points per
+shortest wavelength, with the exact spectral derivative dz/ds = −Σ a_k Ω_k sin(Ω_k s + φ_k)
+by a second one; between grid points a cubic Hermite spline through (z, dz/ds) interpolates
+with a relative error ≤ (Ω_max Δs)⁴/384 = (2π/16)⁴/384 ≈ 6e-5 at the shortest wavelength,
+and far less at the wavelengths that excite the carbody.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import fft
+
+from ..parameters import VehicleParameters
+from .profile import TrackProfile, WheelsetInputs, required_length, wheelset_inputs
+from .spectra import TrackSpectrum, get_spectrum
+
+__all__ = ["DEFAULT_MAX_FREQUENCY_HZ", "synthesise_inputs", "synthesise_profile"]
+
+#: Highest temporal frequency [Hz] the host synthesises at the running speed (≥ 120 Hz,
+#: DESIGN.md §3.3); the Sperling weighting and the suspension make higher ones irrelevant.
+DEFAULT_MAX_FREQUENCY_HZ = 150.0
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} = {value!r}: must be a positive finite value")
+    return value
+
+
+def _seed(seed: int) -> int:
+    try:
+        seed = operator.index(seed)
+    except TypeError:
+        raise ValueError(f"seed = {seed!r}: must be a non-negative integer") from None
+    if seed < 0:
+        raise ValueError(f"seed = {seed!r}: must be a non-negative integer")
+    return seed
+
+
+def synthesise_profile(
+    spectrum: str | TrackSpectrum,
+    length: float,
+    *,
+    seed: int = 0,
+    shortest_wavelength: float = 0.25,
+    longest_wavelength: float | None = None,
+    points_per_wavelength: int = 16,
+) -> TrackProfile:
+    """Synthesise a reproducible profile z(s), 0 ≤ s ≤ ``length``, from ``spectrum``.
+
+    Parameters
+    ----------
+    spectrum : str or TrackSpectrum
+        A spectrum of :mod:`fmu_carbody.track` or its name (``"german_high"``, ...).
+    length : float
+        Profile length L_p [m]; also its period (z(L_p) = z(0)).
+    seed : int
+        Seed of the phases; the same arguments and seed give the same profile bit for bit.
+    shortest_wavelength : float
+        λ_min = 2π/Ω_max [m], the shortest wavelength synthesised.
+    longest_wavelength : float, optional
+        λ_max = 2π/Ω_min [m]; by default the profile length (the fundamental harmonic).
+    points_per_wavelength : int
+        Grid points per λ_min (≥ 8).
+
+    Returns
+    -------
+    TrackProfile
+        On a uniform grid of spacing Δs ≤ λ_min / ``points_per_wavelength`` with the exact
+        slope, ``band`` = the wavenumber band [rad/m] whose variance it carries.
+    """
+    spec = get_spectrum(spectrum)
+    Lp = _positive("length", length)
+    lam_min = _positive("shortest_wavelength", shortest_wavelength)
+    lam_max = (
+        Lp if longest_wavelength is None else _positive("longest_wavelength", longest_wavelength)
+    )
+    if lam_max <= lam_min:
+        raise ValueError(
+            f"longest_wavelength = {lam_max!r} m must exceed shortest_wavelength = {lam_min!r} m"
+        )
+    if operator.index(points_per_wavelength) < 8:
+        raise ValueError(f"points_per_wavelength = {points_per_wavelength!r}: must be ≥ 8")
+    rng = np.random.default_rng(_seed(seed))
+
+    n = fft.next_fast_len(math.ceil(Lp / lam_min * points_per_wavelength), real=True)
+    n += n % 2
+    d_omega = 2.0 * math.pi / Lp
+    k = np.arange(n // 2 + 1)
+    omega = k * d_omega
+    keep = (omega >= 2.0 * math.pi / lam_max * (1 - 1e-12)) & (
+        omega <= 2.0 * math.pi / lam_min * (1 + 1e-12)
+    )
+    keep[0] = keep[-1] = False  # no mean, no Nyquist term
+    if not np.any(keep):
+        raise ValueError(
+            f"no harmonic of the {Lp!r} m period lies between wavelengths {lam_min!r} and "
+            f"{lam_max!r} m"
+        )
+    amplitude = np.sqrt(2.0 * spec.psd(omega[keep]) * d_omega)
+    phase = rng.uniform(0.0, 2.0 * math.pi, size=int(keep.sum()))
+    X = np.zeros(k.size, dtype=complex)
+    X[keep] = 0.5 * n * amplitude * np.exp(1j * phase)  # irfft: x = (1/n) Σ X e^{iΩs}
+    z = fft.irfft(X, n=n)
+    dz = fft.irfft(1j * omega * X, n=n)
+    s = np.linspace(0.0, Lp, n + 1)
+    band = (float(omega[keep][0] - d_omega / 2), float(omega[keep][-1] + d_omega / 2))
+    name = getattr(spec, "name", "") or type(spec).__name__
+    return TrackProfile(
+        s,
+        np.append(z, z[0]),
+        np.append(dz, dz[0]),
+        source=f"synthesised {name} profile (seed {seed}, {Lp:.6g} m)",
+        band=band,
+    )
+
+
+def synthesise_inputs(
+    spectrum: str | TrackSpectrum,
+    params: VehicleParameters,
+    speed: float,
+    time: ArrayLike,
+    *,
+    seed: int = 0,
+    max_frequency_hz: float = DEFAULT_MAX_FREQUENCY_HZ,
+) -> tuple[TrackProfile, WheelsetInputs]:
+    """Synthesise a profile just long enough for a run and sample it at the wheelsets.
+
+    Parameters
+    ----------
+    spectrum : str or TrackSpectrum
+        Track spectrum or its name.
+    params : VehicleParameters
+        Vehicle (wheelset positions).
+    speed : float
+        V [m/s].
+    time : array_like
+        Communication times t_k [s] from 0.
+    seed : int
+        Seed of the realisation.
+    max_frequency_hz : float
+        f_max [Hz]: wavelengths down to V / f_max are synthesised.
+
+    Returns
+    -------
+    (TrackProfile, WheelsetInputs)
+    """
+    t = np.asarray(time, dtype=float)
+    V = _positive("speed", speed)
+    f_max = _positive("max_frequency_hz", max_frequency_hz)
+    length = required_length(params, V, float(t[-1]) if t.size else 0.0)
+    profile = synthesise_profile(spectrum, length, seed=seed, shortest_wavelength=V / f_max)
+    return profile, wheelset_inputs(profile, params, V, t)

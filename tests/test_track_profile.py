@@ -1,0 +1,130 @@
+"""Measured-profile reader: round trip, resampling and the bad-file errors."""
+
+import numpy as np
+import pytest
+
+from fmu_carbody import VehicleParameters
+from fmu_carbody.track import (
+    TrackProfile,
+    read_profile,
+    synthesise_inputs,
+    wheelset_inputs,
+    write_profile,
+)
+
+V = 200 / 3.6
+
+
+def test_written_profile_reads_back_bit_for_bit(tmp_path):
+    params = VehicleParameters()
+    t = np.arange(2001) * 1e-3
+    synth, w_synth = synthesise_inputs("german_high", params, V, t, seed=5)
+    path = write_profile(synth, tmp_path / "track.csv")
+    measured = read_profile(path)
+    np.testing.assert_array_equal(measured.distance, synth.distance)
+    np.testing.assert_array_equal(measured.elevation, synth.elevation)
+    assert measured.source == str(path)
+    assert measured.last_line == synth.distance.size + 1  # after the header line
+    # Resampled at the wheelsets: a not-a-knot spline instead of the Hermite one with the
+    # spectral slope; both interpolate a signal with ≥ 16 points per wavelength, so they agree
+    # to O((Ω Δs)⁴) of the shortest-wavelength content, far below the irregularity itself.
+    w = wheelset_inputs(measured, params, V, t)
+    scale = np.std(w_synth.z)
+    np.testing.assert_allclose(w.z, w_synth.z, rtol=0, atol=1e-4 * scale)
+    np.testing.assert_allclose(w.velocity, w_synth.velocity, rtol=0, atol=1e-2 * np.std(w.velocity))
+
+
+def test_header_comments_blank_lines_spaces_and_extra_columns(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text(
+        "# measured on track 2\ns [m], z [m], quality\n\n0, 0.001, a\n 0.25 ,0.002\n"
+        "0.5,-0.001\n# gap\n0.75,0.0,ok\n1.0,0.003\n"
+    )
+    p = read_profile(path)
+    np.testing.assert_array_equal(p.distance, [0, 0.25, 0.5, 0.75, 1.0])
+    np.testing.assert_array_equal(p.elevation, [0.001, 0.002, -0.001, 0.0, 0.003])
+    assert p.last_line == 9
+    # The spline interpolates the points and runs through them smoothly.
+    np.testing.assert_allclose(p(p.distance), p.elevation, atol=1e-15)
+
+
+def test_headerless_file(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text("".join(f"{0.5 * k},{1e-3 * np.sin(k)}\n" for k in range(10)))
+    assert read_profile(path).distance.size == 10
+
+
+def test_linear_profile_is_resampled_exactly(tmp_path):
+    # A cubic spline reproduces a straight ramp exactly: z = 1e-3 s, ż = V·1e-3.
+    path = tmp_path / "ramp.csv"
+    s = np.linspace(0.0, 100.0, 41)
+    path.write_text("distance,z\n" + "".join(f"{a!r},{1e-3 * a!r}\n" for a in s.tolist()))
+    params = VehicleParameters()
+    t = np.linspace(0.0, 1.0, 101)
+    w = wheelset_inputs(read_profile(path), params, 50.0, t)
+    d = np.asarray(params.wheelset_positions) - params.wheelset_positions[0]
+    expected = 1e-3 * (d[-1] + 50.0 * t[:, None] - d[None, :])
+    np.testing.assert_allclose(w.z, expected, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(w.velocity, 0.05, rtol=1e-10)
+    np.testing.assert_allclose(w.chord_slope, 0.05, rtol=1e-9)
+
+
+GOOD = "distance,z\n0,0\n1,0.001\n2,0.002\n3,0.0\n4,0.001\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("distance,z\n0,0\n1\n2,0\n3,0\n", r"line 3: missing column"),
+        ("distance,z\n0,0\n1,\n2,0\n3,0\n", r"line 3: missing column"),
+        ("distance,z\n0,0\n1,0.001\n2,abc\n3,0\n", r"line 4: irregularity 'abc' is not a finite"),
+        ("0,0\nx1,0\n2,0\n3,0\n", r"line 2: distance 'x1' is not a finite"),
+        ("distance,z\n0,0\n1,nan\n2,0\n3,0\n", r"line 3: irregularity 'nan' is not a finite"),
+        ("distance,z\n0,0\n2,0\n1,0\n3,0\n", r"line 4: distance 1.0 m does not increase"),
+        ("distance,z\n0,0\n1,0\n1,0\n3,0\n", r"line 4: distance 1.0 m does not increase"),
+        ("distance,z\n0,0\n1,0\n", r"line 3: a profile needs at least 4 points, got 2"),
+        ("0,zero\n1,0\n2,0\n3,0\n", r"line 1: irregularity 'zero' is not a finite"),
+    ],
+    ids=[
+        "one-cell",
+        "empty-cell",
+        "text",
+        "text-distance",
+        "nan",
+        "decreasing",
+        "repeated",
+        "too-few",
+        "half-header",
+    ],
+)
+def test_bad_file_errors_name_file_line_and_problem(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as info:
+        read_profile(path)
+    assert str(info.value).startswith(f"{path}, line ")
+
+
+def test_profile_shorter_than_the_run_names_file_and_last_line(tmp_path):
+    path = tmp_path / "short.csv"
+    path.write_text(GOOD)
+    p = read_profile(path)
+    params = VehicleParameters()  # wheelset spacing d₄ = 20 m > the 4 m file
+    with pytest.raises(ValueError, match=r"short.csv, line 6: profile shorter than the run") as e:
+        wheelset_inputs(p, params, 10.0, [0.0, 1.0])
+    assert "ends at s = 4 m" in str(e.value) and "up to 30 m" in str(e.value)
+
+
+def test_missing_file_is_an_os_error(tmp_path):
+    with pytest.raises(OSError):
+        read_profile(tmp_path / "absent.csv")
+
+
+def test_profile_rejects_bad_arrays():
+    with pytest.raises(ValueError, match="strictly increasing"):
+        TrackProfile(np.array([0.0, 1.0, 1.0, 2.0]), np.zeros(4))
+    with pytest.raises(ValueError, match="one length"):
+        TrackProfile(np.arange(5.0), np.zeros(4))
+    p = TrackProfile(np.arange(5.0), np.zeros(5), source="mine")
+    with pytest.raises(ValueError, match=r"mine: distances \[-1, 2\] m lie outside"):
+        p([-1.0, 2.0])

@@ -1,0 +1,160 @@
+"""Track synthesis: spectrum, variance, reproducibility, exact wheelset delays (DESIGN.md §3.3)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import fft
+from scipy.integrate import quad
+from scipy.signal import welch
+
+from fmu_carbody import VehicleParameters
+from fmu_carbody.track import (
+    GERMAN_HIGH,
+    GERMAN_LOW,
+    synthesise_inputs,
+    synthesise_profile,
+    wheelset_inputs,
+)
+
+V200 = 200 / 3.6
+
+
+@pytest.fixture(scope="module")
+def long_profile():
+    return synthesise_profile("german_high", 20_000.0, seed=3, shortest_wavelength=0.5)
+
+
+@pytest.mark.parametrize("band", [(0.03, 0.1), (0.1, 1.0), (1.0, 10.0)])
+def test_welch_psd_matches_the_spectrum(long_profile, band):
+    p = long_profile
+    ds = p.distance[1] - p.distance[0]
+    nperseg = round(2000.0 / ds)  # 2 km segments: bins of 3.1e-3 rad/m, ≪ Ω_r, Ω_c
+    n_cyc, P = welch(p.elevation[:-1], fs=1.0 / ds, nperseg=nperseg)
+    omega, S = 2 * np.pi * n_cyc[1:], P[1:] / (2 * np.pi)  # per cycle/m → per rad/m
+    ratio = S / GERMAN_HIGH.psd(omega)
+    # Welch (Hann, 50 % overlap) of a Gaussian process: var(Ŝ/S) = 1.056/K for K segments;
+    # adjacent Hann bins are correlated, so count n/2 independent bins in the band.
+    K = (p.elevation.size - 1 - nperseg) // (nperseg // 2) + 1
+    per_bin = math.sqrt(1.056 / K)
+    m = (omega >= band[0]) & (omega < band[1])
+    se = per_bin / math.sqrt(m.sum() / 2)
+    assert ratio[m].mean() == pytest.approx(1.0, abs=4 * se)
+    # The scatter is no larger than that of a Gaussian process (it is smaller: the amplitudes
+    # are deterministic, only the phases are random).
+    assert np.sqrt(np.mean((ratio[m] - 1) ** 2)) < 1.2 * per_bin
+
+
+@pytest.mark.parametrize("spectrum", [GERMAN_HIGH, GERMAN_LOW], ids=lambda s: s.name)
+@pytest.mark.parametrize("length", [3_000.0, 20_000.0])
+def test_variance_is_the_band_limited_integral(spectrum, length):
+    p = synthesise_profile(spectrum, length, seed=1, shortest_wavelength=0.5)
+    lo, hi = p.band
+    exact, _ = quad(spectrum.psd, lo, hi, points=[0.0206, 0.8246], limit=500, epsabs=0)
+    # The mean square over the period is Σ S(Ω_k) ΔΩ exactly: the midpoint rule of the band
+    # integral, whose error is bounded by ΔΩ²/24 ∫|S''| dΩ.
+    d_omega = 2 * math.pi / length
+    w = np.arange(lo, hi, d_omega / 8)
+    s2 = np.abs(np.gradient(np.gradient(spectrum.psd(w), w), w))
+    bound = d_omega**2 / 24 * np.trapezoid(s2, w) + 1e-12 * exact
+    assert np.mean(p.elevation[:-1] ** 2) == pytest.approx(exact, abs=bound)
+    # Wavelengths above the period carry little variance: close to the full σ² (§3.2).
+    assert np.var(p.elevation) == pytest.approx(spectrum.variance(), rel=0.05)
+
+
+def test_same_seed_same_profile_other_seed_other_profile():
+    a = synthesise_profile("german_high", 2_000.0, seed=7)
+    b = synthesise_profile(GERMAN_HIGH, 2_000.0, seed=7)
+    c = synthesise_profile("german_high", 2_000.0, seed=8)
+    np.testing.assert_array_equal(a.elevation, b.elevation)
+    np.testing.assert_array_equal(a.slope, b.slope)
+    assert np.corrcoef(a.elevation, c.elevation)[0, 1] < 0.2
+
+
+def test_profile_is_periodic_with_exact_spectral_slope():
+    p = synthesise_profile("german_high", 500.0, seed=2, shortest_wavelength=1.0)
+    assert p.elevation[-1] == p.elevation[0]
+    # Band-limited periodic signal: FFT (trigonometric) interpolation to the midpoints is exact.
+    n = p.elevation.size - 1
+    X = fft.rfft(p.elevation[:-1])
+    Omega = 2 * np.pi * np.arange(X.size) / p.end
+    mid_z = fft.irfft(X, 2 * n)[1::2] * 2
+    mid_dz = fft.irfft(1j * Omega * X, 2 * n)[1::2] * 2
+    np.testing.assert_allclose(p.slope[:-1], fft.irfft(1j * Omega * X, n), atol=1e-15)
+    mid = 0.5 * (p.distance[:-1] + p.distance[1:])
+    # Cubic Hermite error ≤ Δs⁴/384 max|z⁗| (max taken on the 2× grid, plus 10 % margin).
+    ds = p.distance[1]
+    z4 = np.max(np.abs(fft.irfft(Omega**4 * X, 2 * n) * 2)) * 1.1
+    assert np.max(np.abs(p(mid) - mid_z)) <= ds**4 / 384 * z4
+    # Its derivative, a quadratic, errs by ≤ Δs³/24 max|z⁗| at the midpoints (≪ the slope).
+    assert np.max(np.abs(p.gradient(mid) - mid_dz)) <= ds**3 / 24 * z4
+
+
+def test_wheelsets_see_wheelset_one_delayed_exactly():
+    params = VehicleParameters()
+    h = 1e-3
+    t = np.arange(20_001) * h
+    _, w = synthesise_inputs("german_high", params, V200, t, seed=0)
+    # At 200 km/h and 1 ms, τ_j/h = 45, 315, 360 samples: the series must be shifts.
+    shifts = [round(tau / h) for tau in params.wheelset_delays(V200)]
+    assert shifts == [0, 45, 315, 360]
+    np.testing.assert_allclose(w.delays, params.wheelset_delays(V200), rtol=1e-14)
+    scale = np.std(w.z[:, 0])
+    for j, n in enumerate(shifts[1:], start=1):
+        np.testing.assert_allclose(w.z[n:, j], w.z[: t.size - n, 0], rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            w.velocity[n:, j], w.velocity[: t.size - n, 0], rtol=0, atol=1e-9 * scale
+        )
+
+
+def test_trailing_wheelset_starts_on_the_profile_and_chord_matches_velocity():
+    params = VehicleParameters()
+    V = 173 / 3.6  # τ_j/h not integer
+    h = 1e-4
+    t = np.arange(50_001) * h
+    profile, w = synthesise_inputs("german_high", params, V, t, seed=4)
+    assert w.start - w.offsets[3] == profile.start  # trailing wheelset at s = 0 at t = 0
+    assert profile.end == pytest.approx(w.start + V * t[-1], rel=1e-12)
+    np.testing.assert_array_equal(w.z[:, 2], profile(w.start + V * t - w.offsets[2]))
+    # Chord slope over a step = mean velocity over it: trapezoid error (ωh)²/12 ≤ 1e-3 here.
+    trap = 0.5 * (w.velocity[:-1] + w.velocity[1:])
+    err = np.sqrt(np.mean((w.chord_slope[:-1] - trap) ** 2) / np.mean(trap**2))
+    assert err < 1e-3
+    np.testing.assert_array_equal(w.chord_slope[-1], w.velocity[-1])
+
+
+def test_synthesis_covers_the_frequency_band():
+    V = V200
+    t = np.arange(11) * 0.1
+    profile, _ = synthesise_inputs("german_high", VehicleParameters(), V, t)
+    lo, hi = profile.band
+    assert hi * V / (2 * np.pi) >= 120.0  # ≥ 120 Hz at the running speed
+    assert lo * V / (2 * np.pi) <= 0.5
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"length": -1.0}, "length = -1.0"),
+        ({"seed": -3}, "seed = -3"),
+        ({"seed": 1.5}, "seed = 1.5"),
+        ({"shortest_wavelength": 0.0}, "shortest_wavelength = 0.0"),
+        ({"longest_wavelength": 0.1}, "must exceed shortest_wavelength"),
+        ({"spectrum": "french"}, "unknown spectrum"),
+    ],
+)
+def test_bad_synthesis_arguments(kwargs, message):
+    args = {"spectrum": "german_high", "length": 100.0, **kwargs}
+    with pytest.raises(ValueError, match=message):
+        synthesise_profile(args.pop("spectrum"), args.pop("length"), **args)
+
+
+def test_bad_wheelset_arguments():
+    p = synthesise_profile("german_high", 100.0)
+    params = VehicleParameters()
+    with pytest.raises(ValueError, match=r"speed = 0\.0"):
+        wheelset_inputs(p, params, 0.0, [0.0, 1.0])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        wheelset_inputs(p, params, 10.0, [0.0, 0.0])
+    with pytest.raises(ValueError, match="profile shorter than the run"):
+        wheelset_inputs(p, params, 10.0, [0.0, 9.0])
