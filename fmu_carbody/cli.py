@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from .model import VerticalVehicle
 from .parameters import VehicleParameters
@@ -24,6 +25,94 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_and_save(args: argparse.Namespace, out: str) -> int:
+    """Run the host (:func:`fmu_carbody.host.simulate`), print the comfort table, save."""
+    from .control import Skyhook
+    from .host import simulate
+    from .results import format_comfort_table
+    from .track import read_profile
+
+    track = read_profile(args.profile) if args.profile else args.track
+    controller = Skyhook(args.gain, args.force_limit) if args.controller == "skyhook" else None
+    if args.fmu is None:
+        from .fmu import ensure_fmu
+
+        print("Preparing the vehicle FMU (built once, then cached) ...", flush=True)
+        args.fmu = ensure_fmu()
+    print(f"FMU: {args.fmu}", flush=True)
+    result = simulate(
+        fmu_path=args.fmu,
+        params=_load_params(args.params),
+        speed_kmh=args.speed,
+        duration_s=args.duration,
+        step_s=args.step,
+        track=track,
+        seed=args.seed,
+        controller=controller,
+        progress=not args.no_progress,
+    )
+    print(format_comfort_table(result))
+    paths = result.save(out)
+    print(f"\nResults saved in {Path(out).resolve()}: {', '.join(p.name for p in paths.values())}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    return _run_and_save(args, args.out)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    for name, value in DEMO.items():
+        setattr(args, name, value)
+    print(
+        "fmu-carbody demo: the default vehicle (reconstructed parameters, DESIGN.md §2.5) at "
+        f"{args.speed:g} km/h for {args.duration:g} s over a synthesised German high-speed "
+        "track (high disturbance), co-simulated as an FMI 2.0 FMU through fmpy."
+    )
+    return _run_and_save(args, args.out)
+
+
+#: Settings of ``fmu-carbody demo``.
+DEMO = {
+    "speed": 200.0,
+    "duration": 120.0,
+    "step": 1e-3,
+    "params": None,
+    "profile": None,
+    "track": "german_high",
+    "seed": 0,
+    "controller": "none",
+    "gain": 0.0,
+    "force_limit": 10e3,
+}
+
+
+def _add_run_options(p: argparse.ArgumentParser, demo: bool) -> None:
+    p.add_argument(
+        "--fmu", metavar="FILE", help="FMU to run (default: build or reuse this package's)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
+    if demo:
+        p.add_argument("--out", metavar="DIR", default="results/demo", help="output folder")
+        return
+    from .track import spectrum_names
+
+    p.add_argument("--speed", type=float, default=200.0, help="running speed [km/h]")
+    p.add_argument("--duration", type=float, default=120.0, help="simulated time [s]")
+    p.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    p.add_argument("--params", metavar="FILE", help="vehicle parameter TOML file")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument(
+        "--track", choices=spectrum_names(), default="german_high", help="track spectrum"
+    )
+    src.add_argument("--profile", metavar="FILE", help="measured profile CSV (distance m, z m)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the synthesised track")
+    p.add_argument("--controller", choices=("none", "skyhook"), default="none")
+    p.add_argument("--gain", type=float, default=40e3, help="skyhook gain c_sky [N s/m]")
+    p.add_argument("--force-limit", type=float, default=10e3, help="actuator limit [N]")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fmu-carbody",
@@ -34,6 +123,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("modes", help="print the modal table and model summary of a vehicle")
     p.add_argument("--params", metavar="FILE", help="vehicle parameter TOML file")
     p.set_defaults(func=_cmd_modes)
+
+    p = sub.add_parser("simulate", help="co-simulate the FMU over a track and rate the ride")
+    _add_run_options(p, demo=False)
+    p.set_defaults(func=_cmd_simulate)
+    p = sub.add_parser("demo", help="the main job: default vehicle, 200 km/h, 120 s, W_z table")
+    _add_run_options(p, demo=True)
+    p.set_defaults(func=_cmd_demo)
     return parser
 
 

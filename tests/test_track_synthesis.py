@@ -158,3 +158,14 @@ def test_bad_wheelset_arguments():
         wheelset_inputs(p, params, 10.0, [0.0, 0.0])
     with pytest.raises(ValueError, match="profile shorter than the run"):
         wheelset_inputs(p, params, 10.0, [0.0, 9.0])
+
+
+def test_shorter_period_repeats_the_profile():
+    p = synthesise_profile("german_high", 1_000.0, seed=9, period=400.0, shortest_wavelength=1.0)
+    assert p.end >= 1_000.0
+    s = np.linspace(0.0, 600.0, 2001)
+    np.testing.assert_allclose(p(s + 400.0), p(s), rtol=0, atol=1e-12 * np.std(p.elevation))
+    lo, _ = p.band
+    assert lo == pytest.approx(2 * np.pi / 400.0 / 2)  # fundamental 2π/L_p minus half a bin
+    with pytest.raises(ValueError, match="must not exceed length"):
+        synthesise_profile("german_high", 100.0, period=200.0)

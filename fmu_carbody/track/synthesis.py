@@ -1,7 +1,7 @@
 """Seeded synthesis of a spatial track profile from a spectrum (DESIGN.md §3.3).
 
 The profile is a random-phase harmonic sum on the harmonics Ω_k = k ΔΩ, ΔΩ = 2π/L_p, of a
-period L_p equal to the requested length::
+period L_p (the requested length unless a shorter period is asked for)::
 
     z(s) = Σ_k a_k cos(Ω_k s + φ_k),   a_k = √(2 S_v(Ω_k) ΔΩ),   φ_k ~ U[0, 2π) (seeded),
 
@@ -60,6 +60,7 @@ def synthesise_profile(
     shortest_wavelength: float = 0.25,
     longest_wavelength: float | None = None,
     points_per_wavelength: int = 16,
+    period: float | None = None,
 ) -> TrackProfile:
     """Synthesise a reproducible profile z(s), 0 ≤ s ≤ ``length``, from ``spectrum``.
 
@@ -68,7 +69,7 @@ def synthesise_profile(
     spectrum : str or TrackSpectrum
         A spectrum of :mod:`fmu_carbody.track` or its name (``"german_high"``, ...).
     length : float
-        Profile length L_p [m]; also its period (z(L_p) = z(0)).
+        Profile length [m].
     seed : int
         Seed of the phases; the same arguments and seed give the same profile bit for bit.
     shortest_wavelength : float
@@ -77,6 +78,10 @@ def synthesise_profile(
         λ_max = 2π/Ω_min [m]; by default the profile length (the fundamental harmonic).
     points_per_wavelength : int
         Grid points per λ_min (≥ 8).
+    period : float, optional
+        Period L_p [m] of the harmonic sum, ≤ ``length`` (the profile repeats beyond it);
+        by default L_p = ``length``. A record spanning exactly one period has a mean square of
+        exactly Σ S_v(Ω_k) ΔΩ: no realisation scatter ("periodic random" excitation).
 
     Returns
     -------
@@ -85,7 +90,10 @@ def synthesise_profile(
         slope, ``band`` = the wavenumber band [rad/m] whose variance it carries.
     """
     spec = get_spectrum(spectrum)
-    Lp = _positive("length", length)
+    length = _positive("length", length)
+    Lp = length if period is None else _positive("period", period)
+    if Lp > length * (1 + 1e-12):
+        raise ValueError(f"period = {period!r} m: must not exceed length = {length!r} m")
     lam_min = _positive("shortest_wavelength", shortest_wavelength)
     lam_max = (
         Lp if longest_wavelength is None else _positive("longest_wavelength", longest_wavelength)
@@ -118,14 +126,17 @@ def synthesise_profile(
     X[keep] = 0.5 * n * amplitude * np.exp(1j * phase)  # irfft: x = (1/n) Σ X e^{iΩs}
     z = fft.irfft(X, n=n)
     dz = fft.irfft(1j * omega * X, n=n)
-    s = np.linspace(0.0, Lp, n + 1)
+    # Grid points 0 … m − 1 cover [0, length]; beyond one period the harmonic sum repeats.
+    ds = Lp / n
+    m = math.ceil(length / ds - 1e-9) + 1
+    idx = np.arange(m) % n
     band = (float(omega[keep][0] - d_omega / 2), float(omega[keep][-1] + d_omega / 2))
     name = getattr(spec, "name", "") or type(spec).__name__
     return TrackProfile(
-        s,
-        np.append(z, z[0]),
-        np.append(dz, dz[0]),
-        source=f"synthesised {name} profile (seed {seed}, {Lp:.6g} m)",
+        np.arange(m) * ds,
+        z[idx],
+        dz[idx],
+        source=f"synthesised {name} profile (seed {seed}, period {Lp:.6g} m)",
         band=band,
     )
 
@@ -138,6 +149,7 @@ def synthesise_inputs(
     *,
     seed: int = 0,
     max_frequency_hz: float = DEFAULT_MAX_FREQUENCY_HZ,
+    period: float | None = None,
 ) -> tuple[TrackProfile, WheelsetInputs]:
     """Synthesise a profile just long enough for a run and sample it at the wheelsets.
 
@@ -155,6 +167,8 @@ def synthesise_inputs(
         Seed of the realisation.
     max_frequency_hz : float
         f_max [Hz]: wavelengths down to V / f_max are synthesised.
+    period : float, optional
+        Period of the profile [m] (see :func:`synthesise_profile`); the run length by default.
 
     Returns
     -------
@@ -164,5 +178,7 @@ def synthesise_inputs(
     V = _positive("speed", speed)
     f_max = _positive("max_frequency_hz", max_frequency_hz)
     length = required_length(params, V, float(t[-1]) if t.size else 0.0)
-    profile = synthesise_profile(spectrum, length, seed=seed, shortest_wavelength=V / f_max)
+    profile = synthesise_profile(
+        spectrum, length, seed=seed, shortest_wavelength=V / f_max, period=period
+    )
     return profile, wheelset_inputs(profile, params, V, t)

@@ -1,0 +1,572 @@
+"""The Python co-simulation host: track input → FMU (fmpy) → comfort (DESIGN.md §3.3, §4, §6).
+
+:func:`simulate` synthesises (or reads) the track, drives the vehicle FMU through
+``fmpy.fmi2.FMU2Slave`` with one instance and preallocated arrays, optionally closes the loop
+with a suspension controller (:mod:`fmu_carbody.control`), and returns a
+:class:`SimulationResult` that computes time-domain Sperling indices and saves itself.
+
+The host passes ``track.dz`` as the chord slope (z_{k+1} − z_k)/h of each wheelset's sampled
+profile, so the FMU's exact step integrates the piecewise-linear interpolant of the track
+samples exactly (DESIGN.md §6). Against the continuous profile that interpolant is a
+triangle-kernel low-pass with gain sinc²(f h) ≈ 1 − (π f h)²/3: at h = 1 ms 0.03 % at 10 Hz,
+0.5 % at 40 Hz, where the Sperling-weighted response is already negligible.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import time as _time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import comfort
+from .model import VerticalVehicle
+from .parameters import VehicleParameters
+from .ride import check_speed_kmh
+from .track import (
+    TrackProfile,
+    TrackSpectrum,
+    WheelsetInputs,
+    get_spectrum,
+    required_length,
+    synthesise_profile,
+    wheelset_inputs,
+)
+from .track.synthesis import DEFAULT_MAX_FREQUENCY_HZ
+
+__all__ = [
+    "ACCELERATION_OUTPUTS",
+    "DEFAULT_OUTPUTS",
+    "SPERLING_METHODS",
+    "Controller",
+    "SimulationResult",
+    "default_transient",
+    "fmu_parameter_values",
+    "run_profile",
+    "simulate",
+]
+
+#: Outputs recorded by default: carbody accelerations at the centre and above both bogies.
+DEFAULT_OUTPUTS = ("carbody.acc_centre", "carbody.acc_bogie1", "carbody.acc_bogie2")
+#: Carbody acceleration outputs with a fixed position (sensor.acc[i] sit at sensor.x[i]).
+ACCELERATION_OUTPUTS = (*DEFAULT_OUTPUTS, "sensor.acc[1]", "sensor.acc[2]", "sensor.acc[3]")
+#: Time-domain Sperling methods of :meth:`SimulationResult.sperling`.
+SPERLING_METHODS = {
+    "filter": "filter (RMS, time domain)",
+    "band": "band (GB 5599, time domain)",
+}
+#: Label of the analytic comparison value.
+COVARIANCE_LABEL = "covariance (analytic)"
+
+Controller = Callable[[float, Mapping[str, float]], Sequence[float]]
+
+_MAX_FMU_MODES = 4
+_TRACK_Z = tuple(f"track.z[{j}]" for j in range(1, 5))
+_TRACK_DZ = tuple(f"track.dz[{j}]" for j in range(1, 5))
+_FORCES = ("actuator.force[1]", "actuator.force[2]")
+_REAL_PARAMETERS = {
+    "carbody.mass": "carbody_mass",
+    "carbody.pitch_inertia": "carbody_pitch_inertia",
+    "carbody.length": "carbody_length",
+    "bogie.mass": "bogie_mass",
+    "bogie.pitch_inertia": "bogie_pitch_inertia",
+    "bogie.half_spacing": "bogie_half_spacing",
+    "bogie.half_wheelbase": "half_wheelbase",
+    "secondary.stiffness": "secondary_stiffness",
+    "secondary.damping": "secondary_damping",
+    "primary.stiffness": "primary_stiffness",
+    "primary.damping": "primary_damping",
+}
+# fmi2Status: OK, Warning, Discard, Error, Fatal, Pending.
+_FMI2_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+# The progress bar is updated once per chunk so that it costs nothing per step.
+_CHUNK = 2000
+
+
+def fmu_parameter_values(params: VehicleParameters) -> tuple[dict[str, float], dict[str, int]]:
+    """FMU parameter values of a vehicle: (Real parameters, Integer parameters) by name.
+
+    Raises
+    ------
+    ValueError
+        If the vehicle has more bending modes than the FMU supports (4).
+    """
+    if params.n_modes > _MAX_FMU_MODES:
+        raise ValueError(
+            f"n_modes = {params.n_modes}: the FMU supports at most {_MAX_FMU_MODES} bending modes"
+        )
+    real = {name: float(getattr(params, attr)) for name, attr in _REAL_PARAMETERS.items()}
+    for i, (f, xi) in enumerate(
+        zip(params.bending_frequencies, params.bending_damping_ratios, strict=True), start=1
+    ):
+        real[f"flex.frequency[{i}]"] = float(f)
+        real[f"flex.damping_ratio[{i}]"] = float(xi)
+    return real, {"flex.n_modes": params.n_modes}
+
+
+def default_transient(params: VehicleParameters) -> float:
+    """Start-up transient [s] to discard: five time constants of the slowest vehicle mode.
+
+    The FMU starts at rest while the track is already displaced; the free response decays as
+    e^{−σ t} with σ = min |Re λ| over the vehicle poles, so after 5/σ it is below 0.7 % of
+    its start (the perception filter's own 0.22 s transient is far shorter).
+    """
+    sigma = float(np.min(-np.linalg.eigvals(VerticalVehicle(params).A).real))
+    return 5.0 / sigma
+
+
+class _OutputView(Mapping):
+    """Read-only view of the recorded outputs at the current step, for controllers."""
+
+    __slots__ = ("_index", "_row", "_values")
+
+    def __init__(self, values: NDArray[np.float64], index: dict[str, int]) -> None:
+        self._values = values
+        self._index = index
+        self._row = 0
+
+    def __getitem__(self, name: str) -> float:
+        return float(self._values[self._row, self._index[name]])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._index)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Time series of one co-simulation run and what produced it.
+
+    Attributes
+    ----------
+    time : ndarray, shape (n + 1,)
+        Communication times t_k [s].
+    outputs : dict of str to ndarray
+        Each recorded FMU output at t_k (accelerations in m/s², velocities in m/s, ...).
+    inputs : WheelsetInputs
+        The track input used (z, chord slope, velocity at each wheelset).
+    forces : ndarray, shape (n + 1, 2)
+        Actuator forces F_1, F_2 [N] held from t_k (zero when passive).
+    params : VehicleParameters
+    speed_kmh, duration_s, step_s : float
+    track : str
+        Spectrum name, or the measured profile's file.
+    spectrum : TrackSpectrum or None
+        The spectrum the profile was synthesised from (None for a measured profile).
+    seed : int or None
+        Seed of the synthesised realisation (None for a measured profile).
+    controller : str or None
+        ``repr`` of the controller, None when passive.
+    sensors : tuple of float
+        sensor.x[1..3] [m from the leading end].
+    fmu_path : str
+    wall_time_s : float
+        Wall time of the co-simulation loop [s].
+    """
+
+    time: NDArray[np.float64]
+    outputs: dict[str, NDArray[np.float64]]
+    inputs: WheelsetInputs
+    forces: NDArray[np.float64]
+    params: VehicleParameters
+    speed_kmh: float
+    duration_s: float
+    step_s: float
+    track: str
+    spectrum: TrackSpectrum | None
+    seed: int | None
+    controller: str | None
+    sensors: tuple[float, ...]
+    fmu_path: str
+    wall_time_s: float
+    _cache: dict[tuple, float] = field(default_factory=dict, init=False, repr=False)
+
+    # ------------------------------------------------------------------ comfort
+    @property
+    def transient_s(self) -> float:
+        """Default start-up transient discarded before comfort evaluation [s]."""
+        return default_transient(self.params)
+
+    def position(self, output: str) -> float | None:
+        """Carbody position x [m from the leading end] of an acceleration output, else None."""
+        L = self.params.carbody_length
+        l1, l2 = self.params.bogie_positions
+        fixed = {"carbody.acc_centre": L / 2, "carbody.acc_bogie1": l1, "carbody.acc_bogie2": l2}
+        if output in fixed:
+            return fixed[output]
+        for i, x in enumerate(self.sensors, start=1):
+            if output == f"sensor.acc[{i}]":
+                return x
+        return None
+
+    def _record(self, output: str, discard_s: float | None) -> NDArray[np.float64]:
+        if output not in self.outputs:
+            raise ValueError(
+                f"output = {output!r}: not recorded in this run; recorded outputs are "
+                f"{', '.join(self.outputs)}"
+            )
+        discard = self.transient_s if discard_s is None else float(discard_s)
+        if not (math.isfinite(discard) and 0.0 <= discard < self.time[-1]):
+            raise ValueError(
+                f"discard_s = {discard_s!r}: must be ≥ 0 and shorter than the run "
+                f"({self.time[-1]:g} s)"
+            )
+        # The half-open window [t_d, T): for a synthesised track exactly one profile period.
+        return self.outputs[output][_analysis_start(discard, self.step_s) : -1]
+
+    def sperling(
+        self, output: str = "carbody.acc_centre", method: str = "filter", discard_s=None
+    ) -> float:
+        """Time-domain Sperling index W_z of an acceleration output.
+
+        Parameters
+        ----------
+        output : str
+            A recorded acceleration output, e.g. ``"carbody.acc_centre"``.
+        method : {"filter", "band"}
+            ``"filter"``: W_z = 4.42 a_w^0.3 with a_w the RMS of the acceleration through the
+            discretised perception filter G_s (DESIGN.md §4.2, :func:`comfort.sperling_filter`).
+            ``"band"``: the GB 5599 band method, a cubic norm of spectral lines (§4.3,
+            :func:`comfort.sperling_band`). The two differ for broadband signals.
+        discard_s : float, optional
+            Start-up transient to discard [s]; :attr:`transient_s` by default.
+        """
+        if method not in SPERLING_METHODS:
+            raise ValueError(
+                f"method = {method!r}: choose one of {', '.join(map(repr, SPERLING_METHODS))}"
+            )
+        key = (output, method, discard_s)
+        if key not in self._cache:
+            acc = self._record(output, discard_s)
+            fn = comfort.sperling_filter if method == "filter" else comfort.sperling_band
+            self._cache[key] = fn(acc, self.step_s)
+        return self._cache[key]
+
+    def sperling_covariance(self, output: str = "carbody.acc_centre") -> float | None:
+        """W_z predicted by the covariance method for the same vehicle, speed and spectrum.
+
+        None for a measured profile (no spectrum) or an output that is not a carbody point.
+        """
+        x = self.position(output)
+        if self.spectrum is None or x is None:
+            return None
+        key = (output, "covariance", None)
+        if key not in self._cache:
+            from .ride import sperling
+
+            wz = sperling(self.params, self.speed_kmh, [x], self.spectrum, method="covariance")
+            self._cache[key] = float(wz[0])
+        return self._cache[key]
+
+    def comfort_table(self) -> list[dict[str, Any]]:
+        """W_z of every recorded carbody acceleration by each method, with its rating."""
+        rows = []
+        for name in self.outputs:
+            x = self.position(name)
+            if x is None:
+                continue
+            values = {m: self.sperling(name, m) for m in SPERLING_METHODS}
+            values["covariance"] = self.sperling_covariance(name)
+            rows.append(
+                {
+                    "output": name,
+                    "position_m": x,
+                    "wz": values,
+                    "rating": {
+                        m: (None if v is None else comfort.rating(v)) for m, v in values.items()
+                    },
+                }
+            )
+        return rows
+
+    def save(self, directory: str | Path) -> dict[str, Path]:
+        """Write CSV, JSON summary and PNG plots into ``directory`` (atomically per file).
+
+        See :func:`fmu_carbody.results.save_result`.
+        """
+        from .results import save_result
+
+        return save_result(self, directory)
+
+
+# ---------------------------------------------------------------------------- the runner
+def _check_duration(duration_s: float, step_s: float) -> int:
+    for name, value in (("duration_s", duration_s), ("step_s", step_s)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r}: must be a positive finite time in s")
+    n = round(duration_s / step_s)
+    if n < 1 or abs(n * step_s - duration_s) > 1e-9 * duration_s:
+        raise ValueError(
+            f"duration_s = {duration_s!r}: must be a whole number of steps step_s = {step_s!r}"
+        )
+    return n
+
+
+def _analysis_start(transient_s: float, step_s: float) -> int:
+    """Index k₀ of the first sample of the comfort window [t_d, T) (t_d rounded up to a step)."""
+    return math.ceil(transient_s / step_s - 1e-9)
+
+
+def run_profile(
+    params: VehicleParameters | None = None,
+    speed_kmh: float = 200.0,
+    duration_s: float = 60.0,
+    step_s: float = 1e-3,
+    track: str | TrackSpectrum = "german_high",
+    seed: int = 0,
+    max_frequency_hz: float = DEFAULT_MAX_FREQUENCY_HZ,
+) -> TrackProfile:
+    """The profile :func:`simulate` synthesises for these arguments (same seed, same bits).
+
+    Periodic random excitation: the profile repeats with the length V (T − t_d) of the
+    comfort window [t_d, T), so the steady response over the window spans exactly one period
+    and its mean square is the harmonic sum of the spectrum, free of realisation scatter. The
+    start-up transient runs on the end of the same period. Content above min(f_max, 1/(4h))
+    at V is left out (it would alias in the piecewise-linear input).
+    """
+    params = VehicleParameters() if params is None else params
+    V = check_speed_kmh(speed_kmh)
+    n = _check_duration(duration_s, step_s)
+    k0 = _analysis_start(default_transient(params), step_s)
+    period = V * (n - k0) * step_s if k0 < n else None
+    f_max = min(float(max_frequency_hz), 0.25 / step_s)
+    return synthesise_profile(
+        track,
+        required_length(params, V, n * step_s),
+        seed=seed,
+        shortest_wavelength=V / f_max,
+        period=period,
+    )
+
+
+def _track_inputs(
+    track: str | TrackSpectrum | TrackProfile,
+    params: VehicleParameters,
+    speed_kmh: float,
+    t: NDArray[np.float64],
+    seed: int,
+    step_s: float,
+    max_frequency_hz: float,
+) -> tuple[WheelsetInputs, TrackSpectrum | None, str, int | None]:
+    V = check_speed_kmh(speed_kmh)
+    if isinstance(track, TrackProfile):
+        return wheelset_inputs(track, params, V, t), None, track.source, None
+    spectrum = get_spectrum(track)
+    duration = (t.size - 1) * step_s
+    profile = run_profile(params, speed_kmh, duration, step_s, spectrum, seed, max_frequency_hz)
+    name = spectrum.name or type(spectrum).__name__
+    return wheelset_inputs(profile, params, V, t), spectrum, name, seed
+
+
+def _resolve_fmu(fmu_path: str | Path | None) -> Path:
+    if fmu_path is None:
+        from .fmu import ensure_fmu
+
+        return Path(ensure_fmu())
+    path = Path(fmu_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"fmu_path = {str(path)!r}: no such FMU file")
+    return path
+
+
+def _value_references(model_description: Any) -> tuple[dict[str, int], dict[str, Any]]:
+    vrs = {v.name: v.valueReference for v in model_description.modelVariables}
+    variables = {v.name: v for v in model_description.modelVariables}
+    return vrs, variables
+
+
+def _fmi_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
+    """fmi2SetReal, fmi2DoStep, fmi2GetReal taking raw addresses (no per-call conversions)."""
+    vp, sz = ctypes.c_void_p, ctypes.c_size_t
+    real_io = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, sz, vp)
+    do_step = ctypes.CFUNCTYPE(ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+    return (
+        real_io(("fmi2SetReal", dll)),
+        do_step(("fmi2DoStep", dll)),
+        real_io(("fmi2GetReal", dll)),
+    )
+
+
+def simulate(
+    fmu_path: str | Path | None = None,
+    params: VehicleParameters | None = None,
+    speed_kmh: float = 200.0,
+    duration_s: float = 60.0,
+    step_s: float = 1e-3,
+    track: str | TrackSpectrum | TrackProfile = "german_high",
+    seed: int = 0,
+    controller: Controller | None = None,
+    outputs: Sequence[str] = DEFAULT_OUTPUTS,
+    *,
+    sensors: Sequence[float] | None = None,
+    progress: bool = True,
+    max_frequency_hz: float = DEFAULT_MAX_FREQUENCY_HZ,
+) -> SimulationResult:
+    """Run the vehicle FMU over a track and record its outputs.
+
+    Parameters
+    ----------
+    fmu_path : str or Path, optional
+        The FMU; by default the package's own, built once and cached
+        (:func:`fmu_carbody.fmu.ensure_fmu`).
+    params : VehicleParameters, optional
+        Vehicle; the reconstructed defaults when omitted.
+    speed_kmh : float
+        Running speed V [km/h].
+    duration_s : float
+        Simulated time T [s], a whole number of steps.
+    step_s : float
+        Communication step h [s].
+    track : str, TrackSpectrum or TrackProfile
+        A spectrum (name or object) to synthesise a realisation from (seeded, content up to
+        ``max_frequency_hz`` at V, capped at 1/(4h)), or a measured profile
+        (:func:`fmu_carbody.track.read_profile`) sampled as it is.
+    seed : int
+        Seed of the synthesised realisation.
+    controller : callable, optional
+        ``controller(t, outputs) -> (F_1, F_2)`` [N], called every step with the outputs at
+        t_k (see :mod:`fmu_carbody.control`); forces are held over the step. Passive if None.
+    outputs : sequence of str
+        FMU outputs to record (the controller's ``required_outputs`` are added).
+    sensors : sequence of 3 floats, optional
+        sensor.x[1..3] [m from the leading end]; the FMU's start values if None.
+    progress : bool
+        Show a progress bar (tqdm, on stderr).
+    max_frequency_hz : float
+        Highest track frequency synthesised at V [Hz].
+
+    Returns
+    -------
+    SimulationResult
+    """
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    from tqdm import tqdm
+
+    params = VehicleParameters() if params is None else params
+    if not isinstance(params, VehicleParameters):
+        raise TypeError(f"params must be a VehicleParameters, got {type(params).__name__}")
+    check_speed_kmh(speed_kmh)
+    n_steps = _check_duration(duration_s, step_s)
+    if controller is not None and not callable(controller):
+        raise ValueError(f"controller = {controller!r}: must be callable (t, outputs) -> (F1, F2)")
+    real_params, int_params = fmu_parameter_values(params)
+    names = list(dict.fromkeys([*outputs, *getattr(controller, "required_outputs", ())]))
+    if not names:
+        raise ValueError("outputs: request at least one output")
+    t = np.arange(n_steps + 1) * step_s
+    inputs, spectrum, track_name, used_seed = _track_inputs(
+        track, params, speed_kmh, t, seed, step_s, max_frequency_hz
+    )
+
+    path = _resolve_fmu(fmu_path)
+    md = fmpy.read_model_description(str(path))
+    vrs, variables = _value_references(md)
+    available_outputs = [n for n, v in variables.items() if v.causality == "output"]
+    for name in names:
+        if name not in available_outputs:
+            raise ValueError(
+                f"output {name!r}: not an output of {path.name}; choose from "
+                f"{', '.join(available_outputs)}"
+            )
+    if sensors is not None:
+        sensors = tuple(float(x) for x in sensors)
+        if len(sensors) != 3:
+            raise ValueError(f"sensors = {sensors!r}: give 3 positions sensor.x[1..3] in m")
+        real_params.update({f"sensor.x[{i}]": x for i, x in enumerate(sensors, start=1)})
+    else:
+        sensors = tuple(float(variables[f"sensor.x[{i}]"].start) for i in range(1, 4))
+
+    # Inputs in one contiguous array: row k = [z_k (4), dz_k (4), F_k (2)].
+    U = np.zeros((n_steps + 1, 10))
+    U[:, :4] = inputs.z
+    U[:, 4:8] = inputs.chord_slope
+    Y = np.zeros((n_steps + 1, len(names)))
+    vr_in = (ctypes.c_uint * 10)(*(vrs[n] for n in (*_TRACK_Z, *_TRACK_DZ, *_FORCES)))
+    vr_out = (ctypes.c_uint * len(names))(*(vrs[n] for n in names))
+
+    unzipdir = fmpy.extract(str(path))
+    slave = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="fmu_carbody_host",
+    )
+    started = _time.perf_counter()
+    try:
+        slave.instantiate()
+        try:
+            slave.setupExperiment(startTime=0.0, stopTime=float(t[-1]))
+            slave.setReal([vrs[n] for n in real_params], list(real_params.values()))
+            slave.setInteger([vrs[n] for n in int_params], list(int_params.values()))
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+            _loop(slave, U, Y, t, step_s, vr_in, vr_out, names, controller, progress, tqdm)
+            slave.terminate()
+        finally:
+            slave.freeInstance()
+    finally:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+    wall = _time.perf_counter() - started
+
+    return SimulationResult(
+        time=t,
+        outputs={name: Y[:, i].copy() for i, name in enumerate(names)},
+        inputs=inputs,
+        forces=U[:, 8:10].copy(),
+        params=params,
+        speed_kmh=float(speed_kmh),
+        duration_s=float(duration_s),
+        step_s=float(step_s),
+        track=track_name,
+        spectrum=spectrum,
+        seed=used_seed,
+        controller=None if controller is None else repr(controller),
+        sensors=sensors,
+        fmu_path=str(path),
+        wall_time_s=wall,
+    )
+
+
+def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -> None:
+    """Step the FMU: set [z_k, dz_k, F_k], do the step from t_k, read the outputs at t_{k+1}."""
+    set_real, do_step, get_real = _fmi_functions(slave.dll)
+    comp = slave.component
+    n_out = len(names)
+    u0, urow = U.ctypes.data, U.strides[0]
+    y0, yrow = Y.ctypes.data, Y.strides[0]
+    p_in, p_out = ctypes.addressof(vr_in), ctypes.addressof(vr_out)
+
+    def check(status: int, what: str, k: int) -> None:
+        if status > 1:
+            label = _FMI2_STATUS[status] if status < len(_FMI2_STATUS) else str(status)
+            raise RuntimeError(f"{what} returned fmi2{label} at t = {t[k]:.6g} s (step {k})")
+
+    check(get_real(comp, p_out, n_out, y0), "fmi2GetReal", 0)
+    view = _OutputView(Y, {name: i for i, name in enumerate(names)})
+    n = t.size - 1
+    with tqdm(total=n, disable=not progress, unit="step", unit_scale=True, leave=False) as bar:
+        for start in range(0, n, _CHUNK):
+            stop = min(start + _CHUNK, n)
+            for k in range(start, stop):
+                if controller is not None:
+                    view._row = k
+                    U[k, 8:10] = controller(float(t[k]), view)
+                s1 = set_real(comp, p_in, 10, u0 + k * urow)
+                s2 = do_step(comp, t[k], h, 1)
+                s3 = get_real(comp, p_out, n_out, y0 + (k + 1) * yrow)
+                if (s1 | s2 | s3) > 1:  # any status worse than fmi2Warning
+                    for status, what in ((s1, "fmi2SetReal"), (s2, "fmi2DoStep")):
+                        check(status, what, k)
+                    check(s3, "fmi2GetReal", k + 1)
+            bar.update(stop - start)
+    U[n, 8:10] = U[n - 1, 8:10] if controller is not None else 0.0

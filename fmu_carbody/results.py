@@ -1,0 +1,187 @@
+"""Results on disk and on screen for :class:`fmu_carbody.host.SimulationResult`.
+
+:func:`save_result` writes, each file atomically (temporary file, then rename, see
+:mod:`fmu_carbody.atomic`) so that an interrupted save never leaves a half-written file:
+
+* ``timeseries.csv``: time, every recorded output, the track input and the actuator forces;
+* ``acceleration.png``: the carbody acceleration time series;
+* ``psd.png``: their Welch PSD against the analytic PSD (:func:`fmu_carbody.ride.acceleration_psd`);
+* ``summary.json`` (written last, so its presence marks a complete result): parameters,
+  speed, track, seed, W_z per position and method, and the covariance prediction.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.signal import welch
+
+from . import __version__
+from .atomic import atomic_write
+
+if TYPE_CHECKING:
+    from .host import SimulationResult
+
+__all__ = ["FILES", "format_comfort_table", "save_result", "summary"]
+
+#: The files :func:`save_result` writes, in writing order.
+FILES = ("timeseries.csv", "acceleration.png", "psd.png", "summary.json")
+
+_LABELS = {
+    "carbody.acc_centre": "centre",
+    "carbody.acc_bogie1": "above bogie 1",
+    "carbody.acc_bogie2": "above bogie 2",
+}
+_WELCH_SEGMENT_S = 20.0  # 0.05 Hz resolution, ≥ 5 averages for runs of 2 minutes
+
+
+def _label(output: str) -> str:
+    if output in _LABELS:
+        return _LABELS[output]
+    if output.startswith("sensor.acc["):
+        return f"sensor {output[len('sensor.acc[') : -1]}"
+    return output
+
+
+def summary(result: SimulationResult) -> dict[str, Any]:
+    """The JSON summary of a run (see module docstring)."""
+    from .host import COVARIANCE_LABEL, SPERLING_METHODS
+
+    return {
+        "fmu_carbody_version": __version__,
+        "parameters": result.params.to_dict(),
+        "speed_kmh": result.speed_kmh,
+        "duration_s": result.duration_s,
+        "step_s": result.step_s,
+        "track": result.track,
+        "seed": result.seed,
+        "controller": result.controller,
+        "sensors_m": list(result.sensors),
+        "transient_discarded_s": result.transient_s,
+        "methods": {**SPERLING_METHODS, "covariance": COVARIANCE_LABEL},
+        "comfort": result.comfort_table(),
+        "fmu": result.fmu_path,
+        "wall_time_s": result.wall_time_s,
+    }
+
+
+def format_comfort_table(result: SimulationResult) -> str:
+    """Text table of W_z with its rating at every recorded carbody position and method."""
+    from .host import COVARIANCE_LABEL, SPERLING_METHODS
+
+    labels = {**SPERLING_METHODS, "covariance": COVARIANCE_LABEL}
+    seed = "" if result.seed is None else f" (seed {result.seed})"
+    head = (
+        f"Sperling ride index W_z (vertical), {result.speed_kmh:g} km/h, track {result.track}"
+        f"{seed}, {result.duration_s:g} s at {result.step_s * 1e3:g} ms steps, first "
+        f"{result.transient_s:.1f} s discarded"
+    )
+    if result.controller:
+        head += f", controller {result.controller}"
+    lines = [head, ""]
+    width = max(len(v) for v in labels.values())
+    lines.append(f"{'position':<14} {'x [m]':>6}  {'method':<{width}}  {'W_z':>6}  rating")
+    for row in result.comfort_table():
+        first = True
+        for key, label in labels.items():
+            value = row["wz"][key]
+            pos = f"{_label(row['output']):<14} {row['position_m']:>6.2f}" if first else " " * 21
+            text = "   n/a" if value is None else f"{value:6.3f}"
+            rating = row["rating"][key] or "(no spectrum: measured profile)"
+            lines.append(f"{pos}  {label:<{width}}  {text}  {rating}")
+            first = False
+    return "\n".join(lines)
+
+
+def _write_csv(result: SimulationResult, path: Path) -> None:
+    cols = [result.time[:, None], *(v[:, None] for v in result.outputs.values())]
+    cols += [result.inputs.z, result.inputs.chord_slope, result.forces]
+    header = ["time_s", *result.outputs]
+    header += [f"track.z[{j}]" for j in range(1, 5)]
+    header += [f"track.dz[{j}]" for j in range(1, 5)]
+    header += ["actuator.force[1]", "actuator.force[2]"]
+    with atomic_write(path) as fh:
+        fh.write(",".join(header) + "\n")
+        np.savetxt(fh, np.hstack(cols), fmt="%.10g", delimiter=",")
+
+
+def _carbody_outputs(result: SimulationResult) -> list[str]:
+    return [n for n in result.outputs if result.position(n) is not None]
+
+
+def _save_figure(fig: Any, path: Path) -> None:
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=110)
+
+
+def _plot_time(result: SimulationResult, names: list[str], path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 1.0 + 1.8 * len(names)), layout="constrained")
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, name in zip(axes, names, strict=True):
+        ax.plot(result.time, result.outputs[name], lw=0.4)
+        ax.axvspan(0.0, result.transient_s, color="0.85", label="discarded transient")
+        ax.set_ylabel("acc [m/s²]")
+        ax.set_title(f"{name} ({_label(name)}, x = {result.position(name):.2f} m)", fontsize=9)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    _save_figure(fig, path)
+
+
+def _plot_psd(result: SimulationResult, names: list[str], path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from .ride import acceleration_psd
+
+    fig = Figure(figsize=(9, 1.0 + 2.2 * len(names)), layout="constrained")
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    k0 = math.ceil(result.transient_s / result.step_s)
+    nperseg = min(round(_WELCH_SEGMENT_S / result.step_s), result.time.size - k0)
+    for ax, name in zip(axes, names, strict=True):
+        f, P = welch(result.outputs[name][k0:], fs=1.0 / result.step_s, nperseg=nperseg)
+        band = (f > 0.1) & (f <= 60.0)
+        ax.loglog(f[band], P[band], lw=0.7, label="FMU time series (Welch)")
+        if result.spectrum is not None and result.controller is None:
+            x = result.position(name)
+            S = acceleration_psd(result.params, result.speed_kmh, [x], f[band], result.spectrum)
+            ax.loglog(f[band], S[:, 0], "k--", lw=0.9, label="analytic (ride.acceleration_psd)")
+        ax.set_ylabel("PSD [(m/s²)²/Hz]")
+        ax.set_title(f"{name} ({_label(name)})", fontsize=9)
+        ax.grid(True, which="both", lw=0.3)
+    axes[0].legend(loc="lower left", fontsize=8)
+    axes[-1].set_xlabel("frequency [Hz]")
+    _save_figure(fig, path)
+
+
+def save_result(result: SimulationResult, directory: str | Path) -> dict[str, Path]:
+    """Write the files of :data:`FILES` into ``directory`` (created if needed).
+
+    Each file is written to a temporary name and renamed, so none is ever half-written;
+    ``summary.json`` comes last and marks a complete result.
+
+    Returns
+    -------
+    dict of str to Path
+        File name → path written.
+    """
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {name: out / name for name in FILES}
+    names = _carbody_outputs(result)
+    _write_csv(result, paths["timeseries.csv"])
+    if names:
+        _plot_time(result, names, paths["acceleration.png"])
+        _plot_psd(result, names, paths["psd.png"])
+    else:
+        del paths["acceleration.png"], paths["psd.png"]
+    data = summary(result)
+    data["files"] = [p.name for p in paths.values()]
+    with atomic_write(paths["summary.json"]) as fh:
+        json.dump(data, fh, indent=2)
+        fh.write("\n")
+    return paths

@@ -1,0 +1,291 @@
+"""The co-simulation host: comfort against the covariance method, controllers, measured
+profiles, results on disk. FMU runs happen in child processes (see host_isolation)."""
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+from host_isolation import SineController, fmu_under_test, run_isolated
+
+from fmu_carbody import VehicleParameters, comfort, ride
+from fmu_carbody import results as results_mod
+from fmu_carbody.atomic import atomic_write
+from fmu_carbody.control import PassiveController, Skyhook
+from fmu_carbody.discrete import DiscreteVehicle
+from fmu_carbody.host import DEFAULT_OUTPUTS, default_transient, run_profile, simulate
+from fmu_carbody.results import FILES
+from fmu_carbody.track import read_profile, write_profile
+
+SPEED = 200.0
+CENTRE = "carbody.acc_centre"
+
+
+@pytest.fixture(scope="module")
+def fmu():
+    path = fmu_under_test()
+    if path is None:
+        pytest.skip("the FMU build (fmu_carbody.fmu) is not available on this branch")
+    return path
+
+
+@pytest.fixture(scope="module")
+def passive_300(fmu):
+    return {seed: run_isolated(fmu_path=fmu, duration_s=300.0, seed=seed) for seed in (0, 1)}
+
+
+@pytest.fixture(scope="module")
+def short_run(fmu):
+    return run_isolated(fmu_path=fmu, duration_s=20.0, seed=3)
+
+
+# ---------------------------------------------------------------------- comfort vs covariance
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("output", DEFAULT_OUTPUTS)
+def test_time_domain_wz_matches_covariance(passive_300, seed, output):
+    r = passive_300[seed]
+    x = r.position(output)
+    cov = float(ride.sperling(None, SPEED, [x], "german_high", method="covariance")[0])
+    wz = r.sperling(output, "filter")
+    assert r.sperling_covariance(output) == cov
+    # The issue's requirement.
+    assert wz == pytest.approx(cov, rel=0.02)
+    # Why it holds far more tightly: the synthesised track is periodic random with the period
+    # of the comfort window, so a_w² over the window is the harmonic sum of B²|H|²S exactly (no
+    # realisation scatter; a Gaussian record of 290 s would scatter by 0.15/√(B_e T) ≈ 1 % in
+    # W_z at the centre, B_e ≈ 0.75 Hz). What remains is deterministic and each part is
+    # ≤ 0.1 % in a_w, i.e. ≤ 0.03 % in W_z = 4.42 a_w^0.3: Tustin warping 2(πf h)²/3, the
+    # piecewise-linear track sinc²(f h), the filter's start from rest (0.22 s of 290 s), the
+    # e⁻⁵ residue of the start-up transient, and the 3.4e-4 rad/m harmonic spacing against the
+    # ≥ 0.04 rad/m resonance widths. 0.3 % is three times their sum.
+    assert wz == pytest.approx(cov, rel=3e-3)
+
+
+def test_band_method_is_reported_and_differs_from_filter(passive_300):
+    r = passive_300[0]
+    acc = r.outputs[CENTRE]
+    k0 = math.ceil(r.transient_s / r.step_s - 1e-9)
+    assert r.sperling(CENTRE, "band") == comfort.sperling_band(acc[k0:-1], r.step_s)
+    assert r.sperling(CENTRE, "filter") == comfort.sperling_filter(acc[k0:-1], r.step_s)
+    # Cubic norm of lines vs quadratic RMS: not the same number for a broadband response.
+    assert abs(r.sperling(CENTRE, "band") / r.sperling(CENTRE, "filter") - 1) > 0.05
+
+
+def test_default_transient_is_five_time_constants():
+    sigma = 5.0 / default_transient(VehicleParameters())
+    # Slowest decay: carbody bounce, 0.716 Hz damped at ζ = 10.7 % (DESIGN.md §2.5).
+    wd = 2 * np.pi * 0.716
+    assert sigma == pytest.approx(0.107 * wd / math.sqrt(1 - 0.107**2), rel=0.02)
+
+
+# ---------------------------------------------------------------------- controllers
+def test_zero_controller_gives_passive_result_exactly(fmu, short_run):
+    zero = run_isolated(fmu_path=fmu, duration_s=20.0, seed=3, controller=PassiveController())
+    for name in DEFAULT_OUTPUTS:
+        np.testing.assert_array_equal(zero.outputs[name], short_run.outputs[name])
+    np.testing.assert_array_equal(zero.forces, 0.0)
+    assert zero.sperling(CENTRE) == short_run.sperling(CENTRE)
+
+
+def _discrete_reference(r):
+    """The same run stepped by the model's exact discretisation (bare numpy)."""
+    dv = DiscreteVehicle(VehicleParameters())
+    _, y = dv.simulate(r.step_s, r.inputs.z[:-1], r.inputs.chord_slope[:-1], r.forces[:-1])
+    return y  # outputs at t_1 … t_n: centre, above bogie 1, above bogie 2
+
+
+def test_host_passes_track_values_and_chord_slopes_to_the_fmu(short_run):
+    # The FMU integrates the piecewise-linear track through the host's samples exactly: its
+    # outputs are the discrete reference driven by (z_k, chord slope dz_k), to rounding.
+    y = _discrete_reference(short_run)
+    for i, name in enumerate(DEFAULT_OUTPUTS):
+        a = short_run.outputs[name]
+        np.testing.assert_allclose(a[1:], y[:, i], rtol=0, atol=1e-9 * np.max(np.abs(a)))
+    w = short_run.inputs
+    np.testing.assert_allclose(w.chord_slope[:-1], np.diff(w.z, axis=0) / 1e-3, rtol=1e-9)
+    # Passing the instantaneous velocity instead is first order and visibly different.
+    dv = DiscreteVehicle(VehicleParameters())
+    _, y_vel = dv.simulate(short_run.step_s, w.z[:-1], w.velocity[:-1])
+    a = short_run.outputs["carbody.acc_bogie1"]
+    assert np.max(np.abs(a[1:] - y_vel[:, 1])) > 1e-5 * np.max(np.abs(a))
+
+
+def test_controller_forces_are_applied_and_held_from_each_step(fmu, short_run):
+    r = run_isolated(fmu_path=fmu, duration_s=20.0, seed=3, controller=SineController(2e3, 5.0))
+    assert "carbody.vel_bogie1" in r.outputs  # required_outputs are recorded
+    expected = 2e3 * np.sin(2 * np.pi * 5.0 * r.time[:-1])
+    np.testing.assert_array_equal(r.forces[:-1, 0], expected)
+    np.testing.assert_array_equal(r.forces[:-1, 1], -expected)
+    # Each F_k acts over the step from t_k: the reference with the same held forces agrees to
+    # rounding, while a one-step shift would err by ~2 kN·2π·5 Hz·1 ms / 36 t ≈ 2e-3 m/s².
+    y = _discrete_reference(r)
+    for i, name in enumerate(DEFAULT_OUTPUTS):
+        a = r.outputs[name]
+        np.testing.assert_allclose(a[1:], y[:, i], rtol=0, atol=1e-9 * np.max(np.abs(a)))
+    # F₁ = −F₂ pitches the carbody: no effect at the centre (pitch node, Y₂(L/2) = 0).
+    bogie1 = "carbody.acc_bogie1"
+    assert np.max(np.abs(r.outputs[bogie1] - short_run.outputs[bogie1])) > 1e-2
+    np.testing.assert_allclose(r.outputs[CENTRE], short_run.outputs[CENTRE], atol=1e-12)
+
+
+def test_skyhook_lowers_wz_at_the_centre(fmu, passive_300):
+    sky = Skyhook(gain=40e3, force_limit=10e3)
+    active = run_isolated(fmu_path=fmu, duration_s=300.0, seed=0, controller=sky)
+    passive = passive_300[0]
+    v1, v2 = active.outputs["carbody.vel_bogie1"], active.outputs["carbody.vel_bogie2"]
+    # The law F_j = sat(−c_sky v_j) with v_j at t_k, held over the step from t_k.
+    np.testing.assert_allclose(active.forces[:-1, 0], np.clip(-40e3 * v1[:-1], -1e4, 1e4))
+    np.testing.assert_allclose(active.forces[:-1, 1], np.clip(-40e3 * v2[:-1], -1e4, 1e4))
+    assert np.max(np.abs(active.forces)) <= 10e3
+    # Same realisation (same seed, same profile): skyhook damps the carbody bounce that
+    # dominates the centre. Both values are deterministic to ≤ 0.3 % (see above), so a 3 %
+    # reduction is a real effect.
+    assert active.sperling(CENTRE) < 0.97 * passive.sperling(CENTRE)
+    np.testing.assert_array_equal(active.inputs.z, passive.inputs.z)
+
+
+# ---------------------------------------------------------------------- measured profiles
+def test_measured_profile_equal_to_synthesised_gives_same_result(fmu, short_run, tmp_path):
+    profile = run_profile(None, SPEED, 20.0, 1e-3, "german_high", seed=3)
+    path = write_profile(profile, tmp_path / "track.csv")
+    measured = run_isolated(fmu_path=fmu, duration_s=20.0, track=read_profile(path))
+    assert measured.track == str(path) and measured.seed is None
+    assert measured.sperling_covariance(CENTRE) is None
+    # Same points; a not-a-knot spline instead of the Hermite one with the spectral slope:
+    # the wheelset inputs agree to O((Ω Δs)⁴) ≈ 1e-5 of the shortest-wavelength content.
+    np.testing.assert_allclose(
+        measured.inputs.z, short_run.inputs.z, rtol=0, atol=1e-4 * np.std(short_run.inputs.z)
+    )
+    for name in DEFAULT_OUTPUTS:
+        a, b = measured.outputs[name], short_run.outputs[name]
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-3 * np.std(b))
+        assert measured.sperling(name) == pytest.approx(short_run.sperling(name), rel=1e-4)
+        assert measured.sperling(name, "band") == pytest.approx(
+            short_run.sperling(name, "band"), rel=1e-4
+        )
+
+
+# ---------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"speed_kmh": -10}, r"speed_kmh = -10"),
+        ({"duration_s": 1.0005}, r"whole number of steps"),
+        ({"duration_s": 0.0}, r"duration_s = 0\.0"),
+        ({"step_s": float("nan")}, r"step_s = nan"),
+        ({"controller": 3}, r"controller = 3: must be callable"),
+        ({"outputs": ()}, r"at least one output"),
+        (
+            {
+                "params": VehicleParameters(
+                    bending_frequencies=(8,) * 5, bending_damping_ratios=(0.02,) * 5
+                )
+            },
+            r"n_modes = 5: the FMU supports at most 4",
+        ),
+        ({"fmu_path": "/nonexistent/x.fmu"}, r"no such FMU file"),
+    ],
+)
+def test_bad_arguments_raise_before_running(kwargs, message):
+    with pytest.raises((ValueError, OSError), match=message):
+        simulate(
+            **{"duration_s": 1.0, "progress": False, "fmu_path": "/nonexistent/x.fmu", **kwargs}
+        )
+
+
+def test_unknown_output_names_the_choices(fmu):
+    with pytest.raises(ValueError, match=r"output 'carbody.acc_roof': not an output .*carbody"):
+        simulate(fmu, duration_s=1.0, outputs=("carbody.acc_roof",), progress=False)
+
+
+def test_result_rejects_bad_comfort_requests(short_run):
+    with pytest.raises(ValueError, match=r"method = 'peak'"):
+        short_run.sperling(CENTRE, "peak")
+    with pytest.raises(ValueError, match=r"output = 'bogie1.acc': not recorded"):
+        short_run.sperling("bogie1.acc")
+    with pytest.raises(ValueError, match=r"discard_s = 25"):
+        short_run.sperling(CENTRE, discard_s=25)
+
+
+# ---------------------------------------------------------------------- results on disk
+def test_save_writes_csv_json_and_plots(short_run, tmp_path):
+    paths = short_run.save(tmp_path / "out")
+    assert [p.name for p in paths.values()] == list(FILES)
+    data = json.loads(paths["summary.json"].read_text())
+    assert data["parameters"] == VehicleParameters().to_dict()
+    assert (data["speed_kmh"], data["track"], data["seed"]) == (SPEED, "german_high", 3)
+    rows = {row["output"]: row for row in data["comfort"]}
+    assert set(rows) == set(DEFAULT_OUTPUTS)
+    for name, row in rows.items():
+        assert row["position_m"] == short_run.position(name)
+        assert row["wz"]["filter"] == short_run.sperling(name, "filter")
+        assert row["wz"]["band"] == short_run.sperling(name, "band")
+        assert row["wz"]["covariance"] == short_run.sperling_covariance(name)
+        assert row["rating"]["filter"] == comfort.rating(row["wz"]["filter"])
+    assert data["methods"]["covariance"] == "covariance (analytic)"
+    table = np.loadtxt(paths["timeseries.csv"], delimiter=",", skiprows=1)
+    header = paths["timeseries.csv"].read_text().split("\n", 1)[0].split(",")
+    assert header[:4] == ["time_s", *DEFAULT_OUTPUTS]
+    assert table.shape == (short_run.time.size, 4 + 4 + 4 + 2)
+    np.testing.assert_allclose(table[:, 0], short_run.time, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(table[:, 1], short_run.outputs[CENTRE], rtol=1e-9, atol=1e-15)
+    for name in ("acceleration.png", "psd.png"):
+        assert paths[name].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _leftovers(folder):
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+def test_interrupted_save_leaves_no_partial_file(short_run, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(results_mod, "_plot_psd", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        short_run.save(out)
+    # Files before the interruption are complete; none after it exists; no temporary is left.
+    assert sorted(p.name for p in out.iterdir()) == ["acceleration.png", "timeseries.csv"]
+    assert not (out / "summary.json").exists()
+    rows = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] == short_run.time.size
+
+
+def test_interrupted_overwrite_keeps_the_previous_file(short_run, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    short_run.save(out)
+    before = (out / "timeseries.csv").read_bytes()
+
+    def half_then_interrupt(fh, data, **kwargs):
+        fh.write("0.0,1.0\n" * 10)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(results_mod.np, "savetxt", half_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        short_run.save(out)
+    assert (out / "timeseries.csv").read_bytes() == before
+    assert _leftovers(out) == []
+
+
+def test_atomic_write_replaces_only_on_success(tmp_path):
+    target = tmp_path / "f.txt"
+    with atomic_write(target) as fh:
+        fh.write("one")
+    assert target.read_text() == "one"
+    assert oct(target.stat().st_mode & 0o777) == oct(0o666 & ~_umask())
+    with pytest.raises(RuntimeError), atomic_write(target) as fh:
+        fh.write("two, half")
+        raise RuntimeError("interrupted")
+    assert target.read_text() == "one"
+    assert _leftovers(tmp_path) == []
+    with pytest.raises(ValueError, match="mode = 'a'"), atomic_write(target, "a"):
+        pass
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
