@@ -113,6 +113,14 @@ def _add_run_options(p: argparse.ArgumentParser, demo: bool) -> None:
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
 
 
+def _cmd_build(args: argparse.Namespace) -> int:
+    from .fmu import build_fmu
+
+    path = build_fmu(args.out)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fmu-carbody",
@@ -130,6 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job: default vehicle, 200 km/h, 120 s, W_z table")
     _add_run_options(p, demo=True)
     p.set_defaults(func=_cmd_demo)
+    p = sub.add_parser("build", help="build the CarbodyVertical.fmu co-simulation FMU")
+    p.add_argument("--out", metavar="DIR", default="dist", help="output directory (default: dist)")
+    p.set_defaults(func=_cmd_build)
     return parser
 
 

@@ -30,21 +30,10 @@ with atomic_write(sys.argv[2], "wb") as fh:
 """
 
 
-def fmu_under_test() -> Path | None:
-    """FMU the host tests run: ``$FMU_CARBODY_TEST_FMU`` if set, else the package's own."""
-    env = os.environ.get("FMU_CARBODY_TEST_FMU")
-    if env:
-        return Path(env)
-    try:
-        from fmu_carbody.fmu import ensure_fmu
-    except ImportError:
-        return None
-    return ensure_fmu()  # builds only (pythonfmu builder); the FMU is not loaded here
-
-
 def _child_env() -> dict[str, str]:
-    # The tests folder on the path, so that controllers defined here unpickle in the child.
-    here = str(Path(__file__).parent)
+    # The folder holding the tests package on the path, so that the controllers defined
+    # here (tests.host_isolation.*) unpickle in the child.
+    here = str(Path(__file__).resolve().parent.parent)
     path = os.environ.get("PYTHONPATH")
     return {**os.environ, "PYTHONPATH": here if not path else f"{here}{os.pathsep}{path}"}
 
@@ -65,14 +54,17 @@ class SineController:
         return (f, -f)
 
 
-def run_isolated(**kwargs):
-    """:func:`fmu_carbody.host.simulate` ``(**kwargs)`` in a child process; its result."""
+def run_isolated(env: dict[str, str] | None = None, **kwargs):
+    """:func:`fmu_carbody.host.simulate` ``(**kwargs)`` in a child process; its result.
+
+    ``env`` adds environment variables for the child.
+    """
     with tempfile.TemporaryDirectory(prefix="fmu_carbody_test_") as tmp:
         args, out = Path(tmp) / "args.pkl", Path(tmp) / "result.pkl"
         args.write_bytes(pickle.dumps({"progress": False, **kwargs}))
         proc = subprocess.run(
             [sys.executable, "-c", _CHILD, str(args), str(out)],
-            env=_child_env(),
+            env={**_child_env(), **(env or {})},
             capture_output=True,
             text=True,
             timeout=900,

@@ -4,21 +4,20 @@ import json
 
 import numpy as np
 import pytest
-from host_isolation import died_at_exit, fmu_under_test, run_cli
 
 from fmu_carbody import ride
 from fmu_carbody.cli import main
 from fmu_carbody.results import FILES
 
+from .host_isolation import died_at_exit, run_cli
+
 LABELS = ("filter (RMS, time domain)", "band (GB 5599, time domain)", "covariance (analytic)")
 
 
 @pytest.fixture(scope="module")
-def fmu():
-    path = fmu_under_test()
-    if path is None:
-        pytest.skip("the FMU build (fmu_carbody.fmu) is not available on this branch")
-    return str(path)
+def fmu(fmu_path):
+    # The FMU built once per session by conftest.py.
+    return str(fmu_path)
 
 
 def _check_completed(proc, out):

@@ -7,7 +7,6 @@ import os
 
 import numpy as np
 import pytest
-from host_isolation import SineController, fmu_under_test, run_isolated
 
 from fmu_carbody import VehicleParameters, comfort, ride
 from fmu_carbody import results as results_mod
@@ -18,16 +17,16 @@ from fmu_carbody.host import DEFAULT_OUTPUTS, default_transient, run_profile, si
 from fmu_carbody.results import FILES
 from fmu_carbody.track import read_profile, write_profile
 
+from .host_isolation import SineController, run_isolated
+
 SPEED = 200.0
 CENTRE = "carbody.acc_centre"
 
 
 @pytest.fixture(scope="module")
-def fmu():
-    path = fmu_under_test()
-    if path is None:
-        pytest.skip("the FMU build (fmu_carbody.fmu) is not available on this branch")
-    return path
+def fmu(fmu_path):
+    # The FMU built once per session by conftest.py.
+    return fmu_path
 
 
 @pytest.fixture(scope="module")
@@ -289,3 +288,15 @@ def _umask():
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def test_default_fmu_is_built_once_then_reused(tmp_path):
+    env = {"FMU_CARBODY_CACHE": str(tmp_path / "cache")}
+    first = run_isolated(env=env, duration_s=2.0)
+    path = tmp_path / "cache"
+    assert first.fmu_path.startswith(str(path)) and first.fmu_path.endswith(".fmu")
+    stamp = os.stat(first.fmu_path).st_mtime_ns
+    second = run_isolated(env=env, duration_s=2.0)
+    assert second.fmu_path == first.fmu_path
+    assert os.stat(second.fmu_path).st_mtime_ns == stamp
+    np.testing.assert_array_equal(second.outputs[CENTRE], first.outputs[CENTRE])
