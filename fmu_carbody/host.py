@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import comfort
+from .interface import INPUTS, MAX_MODES, N_MODES_VARIABLE, PARAMETERS
 from .model import VerticalVehicle
 from .parameters import VehicleParameters
 from .ride import check_speed_kmh
@@ -67,23 +68,6 @@ COVARIANCE_LABEL = "covariance (analytic)"
 
 Controller = Callable[[float, Mapping[str, float]], Sequence[float]]
 
-_MAX_FMU_MODES = 4
-_TRACK_Z = tuple(f"track.z[{j}]" for j in range(1, 5))
-_TRACK_DZ = tuple(f"track.dz[{j}]" for j in range(1, 5))
-_FORCES = ("actuator.force[1]", "actuator.force[2]")
-_REAL_PARAMETERS = {
-    "carbody.mass": "carbody_mass",
-    "carbody.pitch_inertia": "carbody_pitch_inertia",
-    "carbody.length": "carbody_length",
-    "bogie.mass": "bogie_mass",
-    "bogie.pitch_inertia": "bogie_pitch_inertia",
-    "bogie.half_spacing": "bogie_half_spacing",
-    "bogie.half_wheelbase": "half_wheelbase",
-    "secondary.stiffness": "secondary_stiffness",
-    "secondary.damping": "secondary_damping",
-    "primary.stiffness": "primary_stiffness",
-    "primary.damping": "primary_damping",
-}
 # fmi2Status: OK, Warning, Discard, Error, Fatal, Pending.
 _FMI2_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 # The progress bar is updated once per chunk so that it costs nothing per step.
@@ -93,22 +77,28 @@ _CHUNK = 2000
 def fmu_parameter_values(params: VehicleParameters) -> tuple[dict[str, float], dict[str, int]]:
     """FMU parameter values of a vehicle: (Real parameters, Integer parameters) by name.
 
+    The names and the fields they set come from the FMU's interface
+    (:data:`fmu_carbody.interface.PARAMETERS`); sensor positions are not vehicle fields.
+
     Raises
     ------
     ValueError
-        If the vehicle has more bending modes than the FMU supports (4).
+        If the vehicle has more bending modes than the FMU supports.
     """
-    if params.n_modes > _MAX_FMU_MODES:
+    if params.n_modes > MAX_MODES:
         raise ValueError(
-            f"n_modes = {params.n_modes}: the FMU supports at most {_MAX_FMU_MODES} bending modes"
+            f"n_modes = {params.n_modes}: the FMU supports at most {MAX_MODES} bending modes"
         )
-    real = {name: float(getattr(params, attr)) for name, attr in _REAL_PARAMETERS.items()}
-    for i, (f, xi) in enumerate(
-        zip(params.bending_frequencies, params.bending_damping_ratios, strict=True), start=1
-    ):
-        real[f"flex.frequency[{i}]"] = float(f)
-        real[f"flex.damping_ratio[{i}]"] = float(xi)
-    return real, {"flex.n_modes": params.n_modes}
+    real: dict[str, float] = {}
+    for spec in PARAMETERS:
+        if spec.field is None:
+            continue
+        value = getattr(params, spec.field)
+        if spec.index is None:
+            real[spec.name] = float(value)
+        elif spec.index < params.n_modes:
+            real[spec.name] = float(value[spec.index])
+    return real, {N_MODES_VARIABLE.name: params.n_modes}
 
 
 def default_transient(params: VehicleParameters) -> float:
@@ -491,7 +481,8 @@ def simulate(
     U[:, :4] = inputs.z
     U[:, 4:8] = inputs.chord_slope
     Y = np.zeros((n_steps + 1, len(names)))
-    vr_in = (ctypes.c_uint * 10)(*(vrs[n] for n in (*_TRACK_Z, *_TRACK_DZ, *_FORCES)))
+    # INPUTS is in the model's input order u = [z_w1..4, ż_w1..4, F_1, F_2], as U's columns.
+    vr_in = (ctypes.c_uint * 10)(*(vrs[v.name] for v in INPUTS))
     vr_out = (ctypes.c_uint * len(names))(*(vrs[n] for n in names))
 
     unzipdir = fmpy.extract(str(path))

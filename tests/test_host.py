@@ -89,7 +89,7 @@ def test_zero_controller_gives_passive_result_exactly(fmu, short_run):
 
 def _discrete_reference(r):
     """The same run stepped by the model's exact discretisation (bare numpy)."""
-    dv = DiscreteVehicle(VehicleParameters())
+    dv = DiscreteVehicle(r.params)
     _, y = dv.simulate(r.step_s, r.inputs.z[:-1], r.inputs.chord_slope[:-1], r.forces[:-1])
     return y  # outputs at t_1 … t_n: centre, above bogie 1, above bogie 2
 
@@ -108,6 +108,23 @@ def test_host_passes_track_values_and_chord_slopes_to_the_fmu(short_run):
     _, y_vel = dv.simulate(short_run.step_s, w.z[:-1], w.velocity[:-1])
     a = short_run.outputs["carbody.acc_bogie1"]
     assert np.max(np.abs(a[1:] - y_vel[:, 1])) > 1e-5 * np.max(np.abs(a))
+
+
+def test_vehicle_parameters_reach_the_fmu(fmu):
+    params = VehicleParameters(
+        bending_frequencies=(7.0,), bending_damping_ratios=(0.015,), primary_damping=60e3
+    )
+    r = run_isolated(fmu_path=fmu, params=params, duration_s=5.0, step_s=2e-3, speed_kmh=250)
+    assert r.params == params and r.time[1] == 2e-3
+    y = _discrete_reference(r)
+    for i, name in enumerate(DEFAULT_OUTPUTS):
+        a = r.outputs[name]
+        np.testing.assert_allclose(a[1:], y[:, i], rtol=0, atol=1e-9 * np.max(np.abs(a)))
+    # The default vehicle's response differs: the comparison is sensitive to the parameters.
+    _, y0 = DiscreteVehicle(VehicleParameters()).simulate(
+        r.step_s, r.inputs.z[:-1], r.inputs.chord_slope[:-1]
+    )
+    assert np.max(np.abs(y0[:, 0] - y[:, 0])) > 1e-2 * np.max(np.abs(y[:, 0]))
 
 
 def test_controller_forces_are_applied_and_held_from_each_step(fmu, short_run):
