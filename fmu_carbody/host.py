@@ -206,8 +206,11 @@ class SimulationResult:
             )
         discard = self.transient_s if discard_s is None else float(discard_s)
         if not (math.isfinite(discard) and 0.0 <= discard < self.time[-1]):
+            what = (
+                f"{discard_s!r}" if discard_s is not None else f"None (transient {discard:.3g} s)"
+            )
             raise ValueError(
-                f"discard_s = {discard_s!r}: must be ≥ 0 and shorter than the run "
+                f"discard_s = {what}: the discarded start must be ≥ 0 and shorter than the run "
                 f"({self.time[-1]:g} s)"
             )
         # The half-open window [t_d, T): for a synthesised track exactly one profile period.
