@@ -77,17 +77,26 @@ def run_isolated(env: dict[str, str] | None = None, **kwargs):
         return pickle.loads(out.read_bytes())
 
 
-def run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+def run_cli(
+    args: list[str], cwd: Path, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
     """``fmu-carbody ARGS`` in a child process (see the module docstring on exit status)."""
-    proc = subprocess.run(
-        [sys.executable, "-m", "fmu_carbody.cli", *args],
+    return run_script(["-m", "fmu_carbody.cli", *args], cwd, env)
+
+
+def run_script(
+    args: list[str], cwd: Path, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
+    """``python ARGS`` in a child process, with ``env`` added to the environment."""
+    return subprocess.run(
+        [sys.executable, *args],
+        env={**os.environ, **(env or {})},
         capture_output=True,
         text=True,
         cwd=cwd,
         timeout=900,
         check=False,
     )
-    return proc
 
 
 def died_at_exit(proc: subprocess.CompletedProcess) -> bool:

@@ -1,6 +1,8 @@
 """``fmu-carbody simulate`` and ``fmu-carbody demo`` end to end (FMU runs in child processes)."""
 
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,8 +11,9 @@ from fmu_carbody import ride
 from fmu_carbody.cli import main
 from fmu_carbody.results import FILES
 
-from .host_isolation import died_at_exit, run_cli
+from .host_isolation import died_at_exit, run_cli, run_isolated, run_script
 
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 LABELS = ("filter (RMS, time domain)", "band (GB 5599, time domain)", "covariance (analytic)")
 
 
@@ -120,3 +123,28 @@ def test_track_and_profile_are_exclusive(tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--track", "german_low", "--profile", "p.csv", "--out", "o"])
     assert exc.value.code == 2
+
+
+def _finished(proc, last_line_start):
+    assert proc.returncode == 0 or died_at_exit(proc), proc.stderr[-3000:]
+    assert proc.stdout.strip().splitlines()[-1].strip().startswith(last_line_start), proc.stdout
+
+
+def test_example_fmpy_scripted_equals_the_host(tmp_path):
+    env = {"FMU_CARBODY_CACHE": str(tmp_path / "cache")}
+    proc = run_script([str(EXAMPLES / "fmpy_scripted.py"), "--duration", "20"], tmp_path, env)
+    _finished(proc, "W_z covariance (analytic)")
+    wz = float(re.search(r"W_z filter \(RMS, time domain\)\s+([\d.]+)", proc.stdout).group(1))
+    host = run_isolated(fmu_path=next((tmp_path / "cache").rglob("*.fmu")), duration_s=20.0)
+    # Plain fmpy with the track module's input array = the host with the same track.
+    assert wz == pytest.approx(host.sperling("carbody.acc_centre"), abs=6e-4)  # 3 decimals
+
+
+def test_example_skyhook_lowers_wz_and_saves_its_figure(tmp_path):
+    env = {"FMU_CARBODY_CACHE": str(tmp_path / "cache")}
+    args = [str(EXAMPLES / "skyhook.py"), "--duration", "40", "--out", str(tmp_path / "sky")]
+    proc = run_script(args, tmp_path, env)
+    _finished(proc, "figure: ")
+    centre = re.search(r"^centre\s+([\d.]+)\s+([\d.]+)", proc.stdout, re.M)
+    assert float(centre.group(2)) < float(centre.group(1))
+    assert (tmp_path / "sky" / "skyhook.png").read_bytes()[:4] == b"\x89PNG"
