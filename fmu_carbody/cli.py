@@ -28,10 +28,17 @@ def _cmd_modes(args: argparse.Namespace) -> int:
 def _run_and_save(args: argparse.Namespace, out: str) -> int:
     """Run the host (:func:`fmu_carbody.host.simulate`), print the comfort table, save."""
     from .control import Skyhook
-    from .host import simulate
+    from .host import min_comfort_duration, simulate
     from .results import format_comfort_table
     from .track import read_profile
 
+    params = _load_params(args.params)
+    shortest = min_comfort_duration(params)
+    if not args.duration >= shortest:
+        raise ValueError(
+            f"--duration {args.duration:g}: must be at least {shortest:.1f} s (the discarded "
+            "start-up transient plus 2 s of record to rate)"
+        )
     track = read_profile(args.profile) if args.profile else args.track
     controller = Skyhook(args.gain, args.force_limit) if args.controller == "skyhook" else None
     if args.fmu is None:
@@ -42,7 +49,7 @@ def _run_and_save(args: argparse.Namespace, out: str) -> int:
     print(f"FMU: {args.fmu}", flush=True)
     result = simulate(
         fmu_path=args.fmu,
-        params=_load_params(args.params),
+        params=params,
         speed_kmh=args.speed,
         duration_s=args.duration,
         step_s=args.step,

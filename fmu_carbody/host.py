@@ -50,6 +50,7 @@ __all__ = [
     "SimulationResult",
     "default_transient",
     "fmu_parameter_values",
+    "min_comfort_duration",
     "run_profile",
     "simulate",
 ]
@@ -217,7 +218,10 @@ class SimulationResult:
         return self.outputs[output][_analysis_start(discard, self.step_s) : -1]
 
     def sperling(
-        self, output: str = "carbody.acc_centre", method: str = "filter", discard_s=None
+        self,
+        output: str = "carbody.acc_centre",
+        method: str = "filter",
+        discard_s: float | None = None,
     ) -> float:
         """Time-domain Sperling index W_z of an acceleration output.
 
@@ -231,7 +235,9 @@ class SimulationResult:
             ``"band"``: the GB 5599 band method, a cubic norm of spectral lines (§4.3,
             :func:`comfort.sperling_band`). The two differ for broadband signals.
         discard_s : float, optional
-            Start-up transient to discard [s]; :attr:`transient_s` by default.
+            Start-up transient t_d to discard [s]; :attr:`transient_s` by default. The
+            record is the half-open window [t_d, T), for a synthesised track exactly one
+            period of the profile.
         """
         if method not in SPERLING_METHODS:
             raise ValueError(
@@ -453,6 +459,8 @@ def simulate(
     if controller is not None and not callable(controller):
         raise ValueError(f"controller = {controller!r}: must be callable (t, outputs) -> (F1, F2)")
     real_params, int_params = fmu_parameter_values(params)
+    if isinstance(outputs, str):
+        outputs = (outputs,)
     names = list(dict.fromkeys([*outputs, *getattr(controller, "required_outputs", ())]))
     if not names:
         raise ValueError("outputs: request at least one output")
@@ -531,6 +539,24 @@ def simulate(
     )
 
 
+def _apply(controller: Controller, t: float, view: _OutputView, u: NDArray[np.float64]) -> None:
+    forces = controller(t, view)
+    try:
+        f1, f2 = forces
+        u[8], u[9] = f1, f2
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"controller returned {forces!r} at t = {t:.6g} s: must be two forces (F_1, F_2) in N"
+        ) from None
+
+
+def min_comfort_duration(params: VehicleParameters | None = None) -> float:
+    """Shortest run [s] whose comfort can be rated: the transient plus 2 s of record."""
+    return default_transient(VehicleParameters() if params is None else params) + (
+        comfort.MIN_DURATION
+    )
+
+
 def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -> None:
     """Step the FMU: set [z_k, dz_k, F_k], do the step from t_k, read the outputs at t_{k+1}."""
     set_real, do_step, get_real = _fmi_functions(slave.dll)
@@ -554,7 +580,7 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -
             for k in range(start, stop):
                 if controller is not None:
                     view._row = k
-                    U[k, 8:10] = controller(float(t[k]), view)
+                    _apply(controller, float(t[k]), view, U[k])
                 s1 = set_real(comp, p_in, 10, u0 + k * urow)
                 s2 = do_step(comp, t[k], h, 1)
                 s3 = get_real(comp, p_out, n_out, y0 + (k + 1) * yrow)

@@ -54,6 +54,13 @@ class SineController:
         return (f, -f)
 
 
+class OneForceController:
+    """A wrong controller: returns one force instead of two."""
+
+    def __call__(self, t, outputs):
+        return (1.0,)
+
+
 def run_isolated(env: dict[str, str] | None = None, **kwargs):
     """:func:`fmu_carbody.host.simulate` ``(**kwargs)`` in a child process; its result.
 

@@ -119,6 +119,12 @@ def test_bad_speed_is_a_clear_error(tmp_path, capsys):
     assert "speed_kmh = -5.0: must be positive" in capsys.readouterr().err
 
 
+def test_too_short_duration_is_a_clear_error(tmp_path, capsys):
+    code = main(["simulate", "--duration", "5", "--out", str(tmp_path / "o"), "--fmu", "x.fmu"])
+    assert code == 2
+    assert "--duration 5: must be at least 12.4 s" in capsys.readouterr().err
+
+
 def test_track_and_profile_are_exclusive(tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--track", "german_low", "--profile", "p.csv", "--out", "o"])

@@ -17,7 +17,7 @@ from fmu_carbody.host import DEFAULT_OUTPUTS, default_transient, run_profile, si
 from fmu_carbody.results import FILES
 from fmu_carbody.track import read_profile, write_profile
 
-from .host_isolation import SineController, run_isolated
+from .host_isolation import OneForceController, SineController, run_isolated
 
 SPEED = 200.0
 CENTRE = "carbody.acc_centre"
@@ -208,6 +208,13 @@ def test_bad_arguments_raise_before_running(kwargs, message):
         simulate(
             **{"duration_s": 1.0, "progress": False, "fmu_path": "/nonexistent/x.fmu", **kwargs}
         )
+
+
+def test_controller_returning_one_force_is_a_clear_error(fmu):
+    with pytest.raises(
+        RuntimeError, match=r"controller returned \(1\.0,\) at t = 0 s: must be two"
+    ):
+        run_isolated(fmu_path=fmu, duration_s=1.0, controller=OneForceController())
 
 
 def test_unknown_output_names_the_choices(fmu):
