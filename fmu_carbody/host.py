@@ -43,7 +43,6 @@ from .track import (
 from .track.synthesis import DEFAULT_MAX_FREQUENCY_HZ
 
 __all__ = [
-    "ACCELERATION_OUTPUTS",
     "DEFAULT_OUTPUTS",
     "SPERLING_METHODS",
     "Controller",
@@ -57,8 +56,6 @@ __all__ = [
 
 #: Outputs recorded by default: carbody accelerations at the centre and above both bogies.
 DEFAULT_OUTPUTS = ("carbody.acc_centre", "carbody.acc_bogie1", "carbody.acc_bogie2")
-#: Carbody acceleration outputs with a fixed position (sensor.acc[i] sit at sensor.x[i]).
-ACCELERATION_OUTPUTS = (*DEFAULT_OUTPUTS, "sensor.acc[1]", "sensor.acc[2]", "sensor.acc[3]")
 #: Time-domain Sperling methods of :meth:`SimulationResult.sperling`.
 SPERLING_METHODS = {
     "filter": "filter (RMS, time domain)",

@@ -81,10 +81,16 @@ def test_simulate_with_profile_params_and_skyhook(fmu, tmp_path):
     assert "n/a" in proc.stdout
 
 
-def test_demo_is_the_main_job(fmu, tmp_path):
+def test_demo_is_the_main_job(tmp_path):
+    # As on a fresh install: no FMU yet (empty cache), the demo builds it.
+    cache = tmp_path / "cache"
     out = tmp_path / "demo"
-    proc = run_cli(["demo", "--fmu", fmu, "--out", str(out), "--no-progress"], cwd=tmp_path)
+    proc = run_cli(
+        ["demo", "--out", str(out), "--no-progress"], tmp_path, {"FMU_CARBODY_CACHE": str(cache)}
+    )
     data = _check_completed(proc, out)
+    assert "Preparing the vehicle FMU" in proc.stdout
+    assert data["fmu"].startswith(str(cache))
     assert (data["speed_kmh"], data["duration_s"], data["track"]) == (200.0, 120.0, "german_high")
     for label in LABELS:
         assert label in proc.stdout
@@ -97,7 +103,7 @@ def test_demo_is_the_main_job(fmu, tmp_path):
         assert wz[name] == pytest.approx(value, rel=3e-3)
 
 
-def test_demo_default_folder_is_results_demo(fmu, tmp_path):
+def test_demo_default_folder_is_results_demo():
     from fmu_carbody.cli import build_parser
 
     assert build_parser().parse_args(["demo"]).out == "results/demo"

@@ -324,3 +324,16 @@ def test_default_fmu_is_built_once_then_reused(tmp_path):
     assert second.fmu_path == first.fmu_path
     assert os.stat(second.fmu_path).st_mtime_ns == stamp
     np.testing.assert_array_equal(second.outputs[CENTRE], first.outputs[CENTRE])
+
+
+def test_sensor_outputs_sit_at_their_positions(fmu):
+    outputs = ("carbody.acc_centre", "sensor.acc[1]", "sensor.acc[2]", "sensor.acc[3]")
+    r = run_isolated(fmu_path=fmu, duration_s=13.0, outputs=outputs, sensors=(0.0, 12.25, 24.5))
+    assert r.sensors == (0.0, 12.25, 24.5)
+    assert [r.position(n) for n in outputs] == [12.25, 0.0, 12.25, 24.5]
+    a = r.outputs["carbody.acc_centre"]
+    np.testing.assert_allclose(r.outputs["sensor.acc[2]"], a, rtol=0, atol=1e-12 * np.max(abs(a)))
+    cov = ride.sperling(None, SPEED, [0.0, 24.5], method="covariance")
+    got = [r.sperling_covariance(n) for n in ("sensor.acc[1]", "sensor.acc[3]")]
+    assert got == pytest.approx(cov, rel=1e-8)  # one position at a time vs both together
+    assert r.position("bogie1.acc") is None
