@@ -34,13 +34,15 @@ from .track import TrackSpectrum, get_spectrum
 __all__ = [
     "METHODS",
     "acceleration_psd",
+    "check_speed_kmh",
     "frequency_response",
     "peak_bending_frequency",
     "quadrature_grid",
     "sperling",
     "sperling_reference",
+    "sperling_table",
     "sweep",
-    "weighted_rms",
+    "weighted_acceleration_rms",
     "with_field",
 ]
 
@@ -247,7 +249,8 @@ def quadrature_grid(
     * lightly damped poles λ = −σ ± jω_d give Lorentzian peaks of half-width σ/2π: edges at
       f_d ± σ/2π · 2^k (k = −1 … 6) around each pole that is narrower than its log panel;
     * the delays make the integrand oscillate in f with period 1/τ_max: no panel is wider
-      than 1/(2 τ_max) below 60 Hz (above it the integrand is < 1e-7 of its peak).
+      than 1/(2 τ_max) below 60 Hz (above it the integrand is < 1e-6 of its peak at
+      speeds up to 500 km/h).
 
     [0, f_lo] is one Gauss panel (integrand ∝ f⁶ there). The tail [f_hi, ∞) is mapped by
     f = f_hi/u, u ∈ (0, 1], df = f_hi du/u², where the integrand (∝ f⁻⁶) becomes ∝ u⁴ and is
@@ -318,7 +321,7 @@ class _Problem:
         return _weighted_variance(self.response, self.spectrum, self.V, self.delays, f, w)
 
 
-def weighted_rms(
+def weighted_acceleration_rms(
     params: VehicleParameters | None,
     speed_kmh: float,
     positions: ArrayLike,
@@ -371,7 +374,7 @@ def sperling(
     ndarray, shape (n_pos,)
         W_z [-].
     """
-    a_w = weighted_rms(params, speed_kmh, positions, track, method)
+    a_w = weighted_acceleration_rms(params, speed_kmh, positions, track, method)
     return np.asarray(sperling_from_rms(a_w), dtype=float)
 
 
@@ -523,3 +526,26 @@ def peak_bending_frequency(
     if -res.fun >= values[k]:
         return float(res.x), float(-res.fun)
     return float(grid[k]), float(values[k])
+
+
+def sperling_table(
+    params: VehicleParameters | None,
+    speed_kmh: float,
+    positions: ArrayLike,
+    track: str | TrackSpectrum = "german_high",
+    method: str = "frequency",
+) -> str:
+    """Text table of W_z per position with its rating label (the ``fmu-carbody ride`` output)."""
+    from .comfort import rating
+
+    x = np.atleast_1d(np.asarray(positions, dtype=float))
+    wz = sperling(params, speed_kmh, x, track, method)
+    name = get_spectrum(track).name
+    lines = [
+        f"Sperling index W_z, {float(speed_kmh):g} km/h, track {name}, method {method} "
+        "(RMS method: W_z = 4.42 a_w^0.3)",
+        f"{'x (m)':>8} {'W_z':>7}  rating",
+        "-" * 72,
+    ]
+    lines += [f"{xi:>8g} {w:>7.3f}  {rating(w)}" for xi, w in zip(x, wz, strict=True)]
+    return "\n".join(lines)
