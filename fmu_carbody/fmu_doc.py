@@ -49,7 +49,8 @@ angle is positive when the front rises. x is measured from the <em>leading</em> 
 carbody (0 &le; x &le; L). Wheelsets 1..4 run from leading to trailing; bogie 1 leads.</li>
 <li>Array indices are 1-based (structured names, e.g. <code>track.z[1]</code>).</li>
 <li>The state starts at rest in static equilibrium with the inputs set before
-exitInitializationMode (all zero by default).</li>
+exitInitializationMode (all zero by default). In initialisation mode the outputs already
+show that equilibrium for the parameters and inputs set so far (InitialUnknowns).</li>
 </ul>
 
 <h2>Parameters (fixed: set them before exitInitializationMode)</h2>
@@ -59,7 +60,8 @@ stiffnesses and lengths, l<sub>w</sub> &lt; l<sub>b</sub>, l<sub>b</sub> + l<sub
 L/2, damping ratios in [0, 1), positive bending frequencies; sensors outside the carbody;
 <code>flex.n_modes</code> outside 0..4) are reported through the FMU logger at
 exitInitializationMode, naming the parameter. Every following doStep returns fmi2Discard and
-the instance is terminated; <code>fmi2Reset</code> restores a clean instance.</p>
+the instance is terminated (<code>status.terminated</code> reads true);
+<code>fmi2Reset</code> restores a clean instance.</p>
 
 <h2>Inputs</h2>
 {_table(inputs, ("name", "unit", "meaning"))}
@@ -119,11 +121,20 @@ the interval that <em>starts</em> at each row, as above, or drive
 
 <h2>Use from libcosim (libcosimpy)</h2>
 <pre>from libcosimpy.CosimExecution import CosimExecution
-ex = CosimExecution.from_step_size(step_size=int(1e6))   # 1 ms in ns
-idx = ex.add_local_slave(CosimLocalSlave.create("CarbodyVertical.fmu", "car"))
-ex.step(1000)</pre>
-<p>Real values are set and read through the value references listed in
-modelDescription.xml.</p>
+from libcosimpy.CosimManipulator import CosimManipulator
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
+h = 1e-3
+ex = CosimExecution.from_step_size(step_size=round(h * 1e9))   # nanoseconds
+car = ex.add_local_slave(CosimLocalSlave(fmu_path="CarbodyVertical.fmu", instance_name="car"))
+inputs = CosimManipulator.create_override(); ex.add_manipulator(inputs)
+outputs = CosimObserver.create_last_value(); ex.add_observer(outputs)
+for k in range(1000):
+    inputs.slave_real_values(car, vr_track, z_and_dz_at_step_k)   # value references
+    ex.step(1)
+    acc = outputs.last_real_values(car, vr_acc)</pre>
+<p>Value references are those of modelDescription.xml. libcosim loads the FMU in the
+Python process that runs libcosimpy, so numpy and scipy must be importable there.</p>
 
 <h2>Use from a C/C++ host</h2>
 <p>The binary <code>binaries/linux64/CarbodyVertical.so</code> embeds a Python interpreter
@@ -139,6 +150,8 @@ usual: fmi2Instantiate with the resource location <code>file:///path/to/resource
 fmi2SetupExperiment, fmi2EnterInitializationMode, fmi2ExitInitializationMode, per step
 fmi2SetReal / fmi2DoStep / fmi2GetReal, then fmi2Terminate and fmi2FreeInstance.</p>
 <p>pythonfmu does not implement fmi2GetStatus/fmi2GetBooleanStatus: a host learns that an
-instance is terminated from the fmi2Discard of doStep and the logged message.</p>
+instance is terminated from the fmi2Discard of doStep, the logged message, and the Boolean
+local variable <code>status.terminated</code> (fmi2GetBoolean), which stays true until
+fmi2Reset.</p>
 </body></html>
 """

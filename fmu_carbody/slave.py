@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 from pythonfmu.enums import Fmi2Initial, Fmi2Status  # noqa: E402
-from pythonfmu.variables import Integer, Real  # noqa: E402
+from pythonfmu.variables import Boolean, Integer, Real  # noqa: E402
 
 from .discrete import DiscreteVehicle  # noqa: E402
 from .interface import (  # noqa: E402
@@ -45,6 +45,7 @@ from .interface import (  # noqa: E402
     MAX_MODES,
     N_MODES_VARIABLE,
     PARAMETERS,
+    TERMINATED_VARIABLE,
     UNITS,
     FmuParameterError,
     default_parameter_values,
@@ -56,7 +57,7 @@ from .model import VerticalVehicle  # noqa: E402
 
 __all__ = ["CarbodyVerticalSlave"]
 
-_PARAM, _NMODES, _INPUT, _OUTPUT = range(4)
+_PARAM, _NMODES, _INPUT, _OUTPUT, _STATUS = range(5)
 
 
 class _UnitReal(Real):
@@ -94,66 +95,43 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._r: list = []
         self._kind: dict[int, int] = {}
         defaults = default_parameter_values()
-        self._param_vr: dict[str, int] = {}
-        for p in PARAMETERS:
-            self._param_vr[p.name] = self._register(
-                _UnitReal(
-                    p.name,
-                    p.unit,
-                    causality=Fmi2Causality.parameter,
-                    variability=Fmi2Variability.fixed,
-                    initial=Fmi2Initial.exact,
-                    description=p.description,
-                    start=p.default,
-                ),
-                _PARAM,
-                float(p.default),
-            )
-        self._nmodes_vr = self._register(
-            Integer(
-                N_MODES_VARIABLE.name,
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.fixed,
-                initial=Fmi2Initial.exact,
-                description=N_MODES_VARIABLE.description,
-                start=int(defaults[N_MODES_VARIABLE.name]),
-            ),
-            _NMODES,
-            int(defaults[N_MODES_VARIABLE.name]),
+        fixed = (Fmi2Causality.parameter, Fmi2Variability.fixed, Fmi2Initial.exact)
+        self._param_vr: dict[str, int] = {
+            p.name: self._register_real(p, _PARAM, fixed, float(p.default)) for p in PARAMETERS
+        }
+        n_modes = int(defaults[N_MODES_VARIABLE.name])
+        var = Integer(
+            N_MODES_VARIABLE.name,
+            causality=fixed[0],
+            variability=fixed[1],
+            initial=fixed[2],
+            description=N_MODES_VARIABLE.description,
+            start=n_modes,
         )
+        self._nmodes_vr = self._register(var, _NMODES, n_modes)
         self._in0 = len(self._r)
         for v in INPUTS:
-            self._register(
-                _UnitReal(
-                    v.name,
-                    v.unit,
-                    causality=Fmi2Causality.input,
-                    variability=Fmi2Variability.continuous,
-                    description=v.description,
-                    start=0.0,
-                ),
-                _INPUT,
-                0.0,
+            self._register_real(
+                v, _INPUT, (Fmi2Causality.input, Fmi2Variability.continuous, None), 0.0
             )
-        self._in1 = len(self._r)
+        self._in1 = self._out0 = len(self._r)
         # Outputs of the default vehicle: names and order do not depend on the parameters.
-        self._out0 = len(self._r)
-        self._output_specs = output_maps(VerticalVehicle(), [p.default for p in PARAMETERS][-3:])
-        for o in self._output_specs:
-            self._register(
-                _UnitReal(
-                    o.name,
-                    o.unit,
-                    causality=Fmi2Causality.output,
-                    variability=Fmi2Variability.continuous,
-                    initial=Fmi2Initial.calculated,
-                    description=o.description,
-                ),
-                _OUTPUT,
-                0.0,
-            )
+        sensors = [p.default for p in PARAMETERS if p.field is None]
+        output = (Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.calculated)
+        for o in output_maps(VerticalVehicle(), sensors):
+            self._register_real(o, _OUTPUT, output, None)
         self._out1 = len(self._r)
-        self._real_vrs = frozenset(vr for vr, k in self._kind.items() if k != _NMODES)
+        var = Boolean(
+            TERMINATED_VARIABLE.name,
+            causality=Fmi2Causality.local,
+            variability=Fmi2Variability.discrete,
+            initial=Fmi2Initial.calculated,
+            description=TERMINATED_VARIABLE.description,
+        )
+        self._terminated_vr = self._register(var, _STATUS, False)
+        self._real_vrs = frozenset(
+            vr for vr, k in self._kind.items() if k in (_PARAM, _INPUT, _OUTPUT)
+        )
         self._input_vrs = frozenset(range(self._in0, self._in1))
         self._initialised = False
         self._failed: str | None = None
@@ -163,6 +141,21 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._n = 0
         self._xu = np.zeros(0)
         self._xy = np.zeros(0)
+
+    def _register_real(self, spec, kind: int, attrs, start) -> int:
+        """Register a Real from an interface :class:`Variable` with (causality, variability,
+        initial) ``attrs``; ``start`` None for calculated outputs (their value starts at 0)."""
+        causality, variability, initial = attrs
+        var = _UnitReal(
+            spec.name,
+            spec.unit,
+            causality=causality,
+            variability=variability,
+            initial=initial,
+            description=spec.description,
+            start=start,
+        )
+        return self._register(var, kind, 0.0 if start is None else start)
 
     def _register(self, var, kind: int, value) -> int:
         vr = len(self.vars)
@@ -200,6 +193,10 @@ class CarbodyVerticalSlave(Fmi2Slave):
         cs = root.find("CoSimulation")
         root.insert(list(root).index(cs) + 1, units)
 
+        for sv in root.iter("ScalarVariable"):  # pythonfmu's Integer has no min/max
+            if sv.get("name") == N_MODES_VARIABLE.name:
+                sv.find("Integer").attrib.update(min="0", max=str(MAX_MODES))
+
         structure = root.find("ModelStructure")
         for child in list(structure):
             structure.remove(child)
@@ -222,6 +219,8 @@ class CarbodyVerticalSlave(Fmi2Slave):
             self._configure()
         except FmuParameterError as exc:
             self._fail(f"invalid parameter: {exc}")
+        except ValueError as exc:
+            self._fail(f"initialisation failed: {exc}")
         except Exception as exc:  # nothing may escape a callback
             self._fail(f"initialisation failed: {exc!r}")
 
@@ -236,26 +235,46 @@ class CarbodyVerticalSlave(Fmi2Slave):
         values[N_MODES_VARIABLE.name] = r[self._nmodes_vr]
         return values
 
-    def _configure(self) -> None:
-        """Build the model from the parameters; start at rest in static equilibrium."""
+    def _build(self) -> tuple[DiscreteVehicle, np.ndarray]:
+        """Model of the current parameters and its rest state in static equilibrium with the
+        current inputs (no side effects). Raises FmuParameterError / ValueError."""
         params, sensors = parameters_from_values(self._parameter_values())
         vehicle = VerticalVehicle(params)
         maps = output_maps(vehicle, sensors)
-        self._discrete = DiscreteVehicle(vehicle, {o.name: (o.C, o.D) for o in maps})
-        self._G = {}
-        n = self._n = self._discrete.n_states
-        self._xu = np.zeros(n + len(INPUTS))
-        self._xy = np.zeros(n + len(maps))
+        discrete = DiscreteVehicle(vehicle, {o.name: (o.C, o.D) for o in maps})
         u0 = np.array(self._r[self._in0 : self._in1], dtype=float)
         if not np.all(np.isfinite(u0)):
-            raise FmuParameterError("(inputs)", "initial inputs must be finite")
+            bad = [
+                f"{INPUTS[j].name} = {float(v)!r}" for j, v in enumerate(u0) if not math.isfinite(v)
+            ]
+            raise ValueError(f"initial inputs must be finite: {', '.join(bad)}")
         # Rest (ẏ = 0, ż_w = 0) on the initial track and forces: x = −A⁻¹ B u_static.
         u_static = u0.copy()
         u_static[4:8] = 0.0
-        self._xu[:n] = -np.linalg.solve(vehicle.A, vehicle.B @ u_static)
+        return discrete, -np.linalg.solve(vehicle.A, vehicle.B @ u_static)
+
+    def _configure(self) -> None:
+        """Build the model from the parameters; start at rest in static equilibrium."""
+        self._discrete, x0 = self._build()
+        self._G = {}
+        n = self._n = self._discrete.n_states
+        self._xu = np.zeros(n + len(INPUTS))
+        self._xy = np.zeros(n + self._discrete.C.shape[0])
+        self._xu[:n] = x0
         self._failed = None
         self._initialised = True
         self._refresh_outputs()
+
+    def _initial_outputs(self) -> None:
+        """Outputs during initialisation mode (InitialUnknowns): those of the equilibrium the
+        instance will start from, for the parameters and inputs set so far. Invalid values
+        leave them 0 here; they are reported at exitInitializationMode."""
+        try:
+            discrete, x0 = self._build()
+        except ValueError:
+            return
+        u = np.array(self._r[self._in0 : self._in1], dtype=float)
+        self._r[self._out0 : self._out1] = (discrete.C @ x0 + discrete.D @ u).tolist()
 
     def _refresh_outputs(self) -> None:
         """Outputs y = C x + D u with the inputs as currently set."""
@@ -319,7 +338,10 @@ class CarbodyVerticalSlave(Fmi2Slave):
                 bad = [vr for vr in vrs if vr not in self._real_vrs]
                 self._error(f"fmi2GetReal: no Real variable with value reference(s) {bad}")
                 return [0.0] * len(vrs)
-            if self._dirty:
+            if not self._initialised:
+                if any(self._kind[vr] == _OUTPUT for vr in vrs):
+                    self._initial_outputs()
+            elif self._dirty:
                 self._refresh_outputs()
             r = self._r
             return [r[vr] for vr in vrs]
@@ -384,15 +406,23 @@ class CarbodyVerticalSlave(Fmi2Slave):
             self._error(f"fmi2SetInteger failed: {exc!r}")
 
     def get_boolean(self, vrs):
-        self._error(f"fmi2GetBoolean: this FMU has no Boolean variables (asked for {list(vrs)})")
-        return [False] * len(vrs)
+        try:
+            out = []
+            for vr in vrs:
+                if vr != self._terminated_vr:
+                    self._error(f"fmi2GetBoolean: no Boolean variable with value reference {vr}")
+                out.append(vr == self._terminated_vr and self._failed is not None)
+            return out
+        except Exception as exc:
+            self._error(f"fmi2GetBoolean failed: {exc!r}")
+            return [False] * len(vrs)
 
     def get_string(self, vrs):
         self._error(f"fmi2GetString: this FMU has no String variables (asked for {list(vrs)})")
         return [""] * len(vrs)
 
     def set_boolean(self, vrs, values):
-        self._error("fmi2SetBoolean: this FMU has no Boolean variables")
+        self._error("fmi2SetBoolean: status.terminated is computed by the FMU, not settable")
 
     def set_string(self, vrs, values):
         self._error("fmi2SetString: this FMU has no String variables")

@@ -50,11 +50,15 @@ def test_invalid_parameter_is_logged_then_discard_then_reset_recovers(fmu_path, 
         for k in range(3):  # every following doStep: discard, terminated
             assert slave.step(k * 1e-3, 1e-3) == 2
         assert "doStep refused" in slave.errors()[-1] and name in slave.errors()[-1]
+        terminated = [slave.vr["status.terminated"]]
+        assert slave.fmu.getBoolean(terminated) == [True]
         slave.fmu.reset()
+        assert slave.fmu.getBoolean(terminated) == [False]
         slave.initialize({})
         before = len(slave.errors())
         rows = _steps(slave, 0, 5)
         assert len(slave.errors()) == before and np.all(np.isfinite(rows))
+        assert slave.fmu.getBoolean(terminated) == [False]
     finally:
         slave.close()
 
@@ -86,6 +90,15 @@ def test_non_finite_input_is_discarded_and_leaves_the_state(fmu_path, bad):
         slave.close()
 
 
+def test_non_finite_initial_input_fails_initialisation_by_name(fmu_path):
+    slave = Slave(fmu_path, start={"actuator.force[2]": float("nan")})
+    try:
+        assert "actuator.force[2] = nan" in slave.errors()[0]
+        assert slave.step(0.0, 1e-3) == 2
+    finally:
+        slave.close()
+
+
 @pytest.mark.parametrize("h", [0.0, -1e-3, float("nan")])
 def test_non_positive_step_is_refused(fmu_path, h):
     slave = Slave(fmu_path)
@@ -99,15 +112,18 @@ def test_non_positive_step_is_refused(fmu_path, h):
         slave.close()
 
 
-def test_log_messages_escape_percent(fmu_path):
-    slave = Slave(fmu_path, start={"flex.damping_ratio[1]": 1.0})
-    try:
-        # fmpy formats nothing, so the escaped text arrives with "%%" where a "%" was meant;
-        # an unescaped "%" would be a printf conversion for a C logger.
-        msg = slave.errors()[0]
-        assert "%" not in msg.replace("%%", "")
-    finally:
-        slave.close()
+def test_log_messages_escape_percent():
+    """Hosts format FMU log messages printf-style (DESIGN.md §6): a literal % must arrive as %%."""
+    from fmu_carbody.slave import CarbodyVerticalSlave
+
+    slave = CarbodyVerticalSlave(instance_name="pct")
+    slave.set_real([slave._param_vr["flex.damping_ratio[1]"]], [1.5])
+    slave.exit_initialization_mode()  # fails: ξ outside [0, 1); message has no %
+    slave._error("damping 150% of critical, %s %d")
+    messages = [m.msg for m in slave.log_queue]
+    assert messages[-1] == "damping 150%% of critical, %%s %%d"
+    assert all("%" not in m.replace("%%", "") for m in messages)
+    assert "flex.damping_ratio[1]" in messages[0]
 
 
 def test_reset_restores_a_clean_instance(fmu_path):
@@ -189,3 +205,49 @@ def test_defaults_match_vehicle_parameters():
     assert params == VehicleParameters()
     assert sensors == (0.0, 12.25, 24.5)
     assert len(INPUT_NAMES) == 10
+
+
+def test_misuse_is_logged_and_survived(fmu_path):
+    """Bad value references, writes to outputs and late parameter changes never raise inside
+    the FMU (pythonfmu would turn that into fmi2Fatal); each is logged and ignored."""
+    slave = Slave(fmu_path)
+    try:
+        x = slave.get(["carbody.z"])
+        assert slave.fmu.getReal([9999]) == [0.0]
+        slave.fmu.setReal([slave.vr["carbody.acc_centre"]], [1.0])
+        slave.fmu.setReal([slave.vr["carbody.mass"]], [1.0])  # fixed after initialisation
+        slave.fmu.setInteger([slave.vr["flex.n_modes"]], [0])
+        assert slave.fmu.getInteger([slave.vr["flex.n_modes"]]) == [2]
+        errors = slave.errors()
+        assert "9999" in errors[0]
+        assert "carbody.acc_centre" in errors[1] and "not settable" in errors[1]
+        assert "carbody.mass" in errors[2] and "fmi2Reset" in errors[2]
+        assert "flex.n_modes" in errors[3]
+        assert slave.step(0.0, 1e-3) == 0 and slave.get(["carbody.z"]) == x
+    finally:
+        slave.close()
+
+
+def test_outputs_in_initialisation_mode_are_those_of_the_start_state(fmu_path):
+    """InitialUnknowns: in initialisation mode the outputs already reflect the parameters and
+    inputs set so far (static equilibrium on the initial track, lifted by a held force)."""
+    slave = Slave(fmu_path, init=False)
+    try:
+        slave.fmu.setupExperiment(startTime=0.0)
+        slave.fmu.enterInitializationMode()
+        slave.set({"track.z[1]": 0.01, "track.z[2]": 0.01, "track.z[3]": 0.01, "track.z[4]": 0.01})
+        assert slave.get(["carbody.z", "bogie2.z"]) == pytest.approx([0.01, 0.01], rel=1e-12)
+        slave.set({"actuator.force[1]": 4e3, "actuator.force[2]": 4e3})
+        lift = slave.get(["carbody.z"])[0] - 0.01
+        bogie = slave.get(["bogie1.z"])[0]
+        slave.fmu.exitInitializationMode()
+        assert slave.get(["carbody.z"])[0] - 0.01 == pytest.approx(lift, rel=1e-12)
+        assert slave.step(0.0, 1e-3) == 0
+        assert slave.get(["carbody.acc_centre"])[0] == pytest.approx(0.0, abs=1e-12)
+    finally:
+        slave.close()
+    # The actuator and the secondary spring it parallels form an internal pair: the carbody
+    # rises by F/k_s while the bogies, whose net load is unchanged, stay on the track.
+    p = VehicleParameters()
+    assert lift == pytest.approx(4e3 / p.secondary_stiffness, rel=1e-9)
+    assert bogie == pytest.approx(0.01, rel=1e-12)
