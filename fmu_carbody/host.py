@@ -555,13 +555,18 @@ def min_comfort_duration(params: VehicleParameters | None = None) -> float:
 
 
 def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -> None:
-    """Step the FMU: set [z_k, dz_k, F_k], do the step from t_k, read the outputs at t_{k+1}."""
+    """Step the FMU: set [z_k, dz_k, F_k], do the step from t_k, read the outputs at t_{k+1}.
+
+    Per step: three calls with raw addresses into U and Y (no conversions). Passive runs set
+    the zero forces once and then only the 8 track inputs.
+    """
     set_real, do_step, get_real = _fmi_functions(slave.dll)
     comp = slave.component
     n_out = len(names)
     u0, urow = U.ctypes.data, U.strides[0]
     y0, yrow = Y.ctypes.data, Y.strides[0]
     p_in, p_out = ctypes.addressof(vr_in), ctypes.addressof(vr_out)
+    times = t.tolist()
 
     def check(status: int, what: str, k: int) -> None:
         if status > 1:
@@ -569,6 +574,9 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -
             raise RuntimeError(f"{what} returned fmi2{label} at t = {t[k]:.6g} s (step {k})")
 
     check(get_real(comp, p_out, n_out, y0), "fmi2GetReal", 0)
+    if controller is None:
+        check(set_real(comp, p_in, 10, u0), "fmi2SetReal", 0)  # forces: zero throughout
+    n_set = 10 if controller is not None else 8
     view = _OutputView(Y, {name: i for i, name in enumerate(names)})
     n = t.size - 1
     with tqdm(total=n, disable=not progress, unit="step", unit_scale=True, leave=False) as bar:
@@ -577,13 +585,13 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -
             for k in range(start, stop):
                 if controller is not None:
                     view._row = k
-                    _apply(controller, float(t[k]), view, U[k])
-                s1 = set_real(comp, p_in, 10, u0 + k * urow)
-                s2 = do_step(comp, t[k], h, 1)
+                    _apply(controller, times[k], view, U[k])
+                s1 = set_real(comp, p_in, n_set, u0 + k * urow)
+                s2 = do_step(comp, times[k], h, 1)
                 s3 = get_real(comp, p_out, n_out, y0 + (k + 1) * yrow)
                 if (s1 | s2 | s3) > 1:  # any status worse than fmi2Warning
-                    for status, what in ((s1, "fmi2SetReal"), (s2, "fmi2DoStep")):
-                        check(status, what, k)
+                    check(s1, "fmi2SetReal", k)
+                    check(s2, "fmi2DoStep", k)
                     check(s3, "fmi2GetReal", k + 1)
             bar.update(stop - start)
     U[n, 8:10] = U[n - 1, 8:10] if controller is not None else 0.0
