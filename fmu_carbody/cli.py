@@ -169,10 +169,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="FILE", help="vehicle parameter TOML file")
     p.set_defaults(func=_cmd_modes)
 
-    p = sub.add_parser("simulate", help="co-simulate the FMU over a track and rate the ride")
+    defaults = argparse.ArgumentDefaultsHelpFormatter
+    p = sub.add_parser(
+        "simulate",
+        help="co-simulate the FMU over a track and rate the ride",
+        formatter_class=defaults,
+    )
     _add_run_options(p, demo=False)
     p.set_defaults(func=_cmd_simulate)
-    p = sub.add_parser("demo", help="the main job: default vehicle, 200 km/h, 120 s, W_z table")
+    p = sub.add_parser(
+        "demo",
+        help="the main job: default vehicle, 200 km/h, 120 s, W_z table",
+        formatter_class=defaults,
+    )
     _add_run_options(p, demo=True)
     p.set_defaults(func=_cmd_demo)
     p = sub.add_parser("build", help="build the CarbodyVertical.fmu co-simulation FMU")
