@@ -100,23 +100,44 @@ def _add_run_options(p: argparse.ArgumentParser, demo: bool) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
     if demo:
-        p.add_argument("--out", metavar="DIR", default="results/demo", help="output folder")
+        p.add_argument(
+            "--out",
+            metavar="DIR",
+            default="results/demo",
+            help="output folder (default: results/demo)",
+        )
         return
     from .track import spectrum_names
 
-    p.add_argument("--speed", type=float, default=200.0, help="running speed [km/h]")
-    p.add_argument("--duration", type=float, default=120.0, help="simulated time [s]")
-    p.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    p.add_argument("--speed", type=float, default=200.0, help="running speed [km/h] (default: 200)")
+    p.add_argument(
+        "--duration", type=float, default=120.0, help="simulated time [s] (default: 120)"
+    )
+    p.add_argument(
+        "--step", type=float, default=1e-3, help="communication step [s] (default: 0.001)"
+    )
     p.add_argument("--params", metavar="FILE", help="vehicle parameter TOML file")
     src = p.add_mutually_exclusive_group()
     src.add_argument(
-        "--track", choices=spectrum_names(), default="german_high", help="track spectrum"
+        "--track",
+        choices=spectrum_names(),
+        default="german_high",
+        help="track spectrum (default: german_high)",
     )
     src.add_argument("--profile", metavar="FILE", help="measured profile CSV (distance m, z m)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the synthesised track")
-    p.add_argument("--controller", choices=("none", "skyhook"), default="none")
-    p.add_argument("--gain", type=float, default=40e3, help="skyhook gain c_sky [N s/m]")
-    p.add_argument("--force-limit", type=float, default=10e3, help="actuator limit [N]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the synthesised track (default: 0)")
+    p.add_argument(
+        "--controller",
+        choices=("none", "skyhook"),
+        default="none",
+        help="active suspension controller (default: none, passive)",
+    )
+    p.add_argument(
+        "--gain", type=float, default=40e3, help="skyhook gain c_sky [N s/m] (default: 40e3)"
+    )
+    p.add_argument(
+        "--force-limit", type=float, default=10e3, help="actuator force limit [N] (default: 10e3)"
+    )
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
 
 
@@ -169,19 +190,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="FILE", help="vehicle parameter TOML file")
     p.set_defaults(func=_cmd_modes)
 
-    defaults = argparse.ArgumentDefaultsHelpFormatter
-    p = sub.add_parser(
-        "simulate",
-        help="co-simulate the FMU over a track and rate the ride",
-        formatter_class=defaults,
-    )
+    p = sub.add_parser("simulate", help="co-simulate the FMU over a track and rate the ride")
     _add_run_options(p, demo=False)
     p.set_defaults(func=_cmd_simulate)
-    p = sub.add_parser(
-        "demo",
-        help="the main job: default vehicle, 200 km/h, 120 s, W_z table",
-        formatter_class=defaults,
-    )
+    p = sub.add_parser("demo", help="the main job: default vehicle, 200 km/h, 120 s, W_z table")
     _add_run_options(p, demo=True)
     p.set_defaults(func=_cmd_demo)
     p = sub.add_parser("build", help="build the CarbodyVertical.fmu co-simulation FMU")
