@@ -61,6 +61,16 @@ def test_time_domain_wz_matches_covariance(passive_300, seed, output):
     assert wz == pytest.approx(cov, rel=3e-3)
 
 
+def test_other_speed_and_spectrum_match_covariance(fmu):
+    # 300 km/h, German low-disturbance spectrum, a one-minute run (49.6 s window): the window
+    # is still one track period, so the same deterministic budget applies; the harmonic
+    # spacing 1.5e-3 rad/m still puts ~8 harmonics in the half-power width of carbody bounce.
+    r = run_isolated(fmu_path=fmu, speed_kmh=300.0, duration_s=60.0, track="german_low")
+    for output in DEFAULT_OUTPUTS:
+        cov = ride.sperling(None, 300.0, [r.position(output)], "german_low", method="covariance")
+        assert r.sperling(output) == pytest.approx(float(cov[0]), rel=3e-3)
+
+
 def test_band_method_is_reported_and_differs_from_filter(passive_300):
     r = passive_300[0]
     acc = r.outputs[CENTRE]
