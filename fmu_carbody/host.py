@@ -10,6 +10,15 @@ profile, so the FMU's exact step integrates the piecewise-linear interpolant of 
 samples exactly (DESIGN.md §6). Against the continuous profile that interpolant is a
 triangle-kernel low-pass with gain sinc²(f h) ≈ 1 − (π f h)²/3: at h = 1 ms 0.03 % at 10 Hz,
 0.5 % at 40 Hz, where the Sperling-weighted response is already negligible.
+
+Comfort is evaluated over the window [t_d, T) after the start-up transient t_d
+(:func:`default_transient`). A synthesised track is *periodic random* with exactly that
+window as its period (:func:`run_profile`), so the weighted mean square over the window is the
+harmonic sum Σ B²|H|²S ΔΩ of the spectrum and the time-domain W_z agrees with the covariance
+method to ~1e-4 for any seed. A measured (or otherwise non-periodic) record instead carries
+the ordinary estimation scatter of an RMS: relative standard error 0.15/√(B_e T) in W_z for a
+record of T seconds with statistical bandwidth B_e = (∫G df)²/∫G² df of the weighted PSD G
+(B_e ≈ 0.75 Hz at the centre of the default vehicle: ≈ 1 % for 290 s).
 """
 
 from __future__ import annotations
