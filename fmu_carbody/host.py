@@ -443,7 +443,7 @@ def simulate(
     outputs : sequence of str
         FMU outputs to record (the controller's ``required_outputs`` are added).
     sensors : sequence of 3 floats, optional
-        sensor.x[1..3] [m from the leading end]; the FMU's start values if None.
+        sensor.x[1..3] [m from the leading end], within [0, L]; (0, L/2, L) if None.
     progress : bool
         Show a progress bar (tqdm, on stderr).
     max_frequency_hz : float
@@ -465,6 +465,13 @@ def simulate(
     if controller is not None and not callable(controller):
         raise ValueError(f"controller = {controller!r}: must be callable (t, outputs) -> (F1, F2)")
     real_params, int_params = fmu_parameter_values(params)
+    L = params.carbody_length
+    sensors = (0.0, L / 2, L) if sensors is None else tuple(float(x) for x in sensors)
+    if len(sensors) != 3 or not all(0.0 <= x <= L for x in sensors):
+        raise ValueError(
+            f"sensors = {sensors!r}: give 3 positions sensor.x[1..3] in m within [0, L = {L:g}]"
+        )
+    real_params.update({f"sensor.x[{i}]": x for i, x in enumerate(sensors, start=1)})
     if isinstance(outputs, str):
         outputs = (outputs,)
     names = list(dict.fromkeys([*outputs, *getattr(controller, "required_outputs", ())]))
@@ -485,13 +492,6 @@ def simulate(
                 f"output {name!r}: not an output of {path.name}; choose from "
                 f"{', '.join(available_outputs)}"
             )
-    if sensors is not None:
-        sensors = tuple(float(x) for x in sensors)
-        if len(sensors) != 3:
-            raise ValueError(f"sensors = {sensors!r}: give 3 positions sensor.x[1..3] in m")
-        real_params.update({f"sensor.x[{i}]": x for i, x in enumerate(sensors, start=1)})
-    else:
-        sensors = tuple(float(variables[f"sensor.x[{i}]"].start) for i in range(1, 4))
 
     # Inputs in one contiguous array: row k = [z_k (4), dz_k (4), F_k (2)].
     U = np.zeros((n_steps + 1, 10))
@@ -503,14 +503,14 @@ def simulate(
     vr_out = (ctypes.c_uint * len(names))(*(vrs[n] for n in names))
 
     unzipdir = fmpy.extract(str(path))
-    slave = FMU2Slave(
-        guid=md.guid,
-        unzipDirectory=unzipdir,
-        modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName="fmu_carbody_host",
-    )
     started = _time.perf_counter()
     try:
+        slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="fmu_carbody_host",
+        )
         slave.instantiate()
         try:
             slave.setupExperiment(startTime=0.0, stopTime=float(t[-1]))

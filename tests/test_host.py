@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from fmu_carbody import VehicleParameters, comfort, ride
+from fmu_carbody import VehicleParameters, VerticalVehicle, comfort, ride
 from fmu_carbody import results as results_mod
 from fmu_carbody.atomic import atomic_write
 from fmu_carbody.control import PassiveController, Skyhook
@@ -211,6 +211,8 @@ def test_measured_profile_equal_to_synthesised_gives_same_result(fmu, short_run,
             r"n_modes = 5: the FMU supports at most 4",
         ),
         ({"fmu_path": "/nonexistent/x.fmu"}, r"no such FMU file"),
+        ({"sensors": (0.0, 30.0, 1.0)}, r"sensors = \(0\.0, 30\.0, 1\.0\): give 3 positions"),
+        ({"sensors": (0.0, 1.0)}, r"give 3 positions"),
     ],
 )
 def test_bad_arguments_raise_before_running(kwargs, message):
@@ -347,3 +349,13 @@ def test_sensor_outputs_sit_at_their_positions(fmu):
     got = [r.sperling_covariance(n) for n in ("sensor.acc[1]", "sensor.acc[3]")]
     assert got == pytest.approx(cov, rel=1e-8)  # one position at a time vs both together
     assert r.position("bogie1.acc") is None
+
+
+def test_default_sensors_follow_the_carbody_length(fmu):
+    params = VehicleParameters(carbody_length=21.0, carbody_pitch_inertia=36_000 * 21.0**2 / 12)
+    r = run_isolated(fmu_path=fmu, params=params, duration_s=13.0, outputs=("sensor.acc[3]",))
+    assert r.sensors == (0.0, 10.5, 21.0)
+    y = DiscreteVehicle(params, {"a": VerticalVehicle(params).carbody_acceleration([21.0])})
+    _, ref = y.simulate(r.step_s, r.inputs.z[:-1], r.inputs.chord_slope[:-1])
+    a = r.outputs["sensor.acc[3]"]
+    np.testing.assert_allclose(a[1:], ref[:, 0], rtol=0, atol=1e-9 * np.max(np.abs(a)))
