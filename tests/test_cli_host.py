@@ -37,11 +37,12 @@ def test_simulate_end_to_end(fmu, tmp_path):
     proc = run_cli(
         [
             *("simulate", "--speed", "160", "--duration", "20", "--seed", "4", "--fmu", fmu),
-            *("--out", str(out), "--no-progress"),
+            *("--out", str(out)),
         ],
         cwd=tmp_path,
     )
     data = _check_completed(proc, out)
+    assert "/20.0k [" in proc.stderr and "step/s" in proc.stderr  # the progress bar (tqdm)
     assert (data["speed_kmh"], data["duration_s"], data["seed"]) == (160.0, 20.0, 4)
     for label in LABELS:
         assert label in proc.stdout
