@@ -1,0 +1,606 @@
+"""The Python co-simulation host: track input → FMU (fmpy) → comfort (DESIGN.md §3.3, §4, §6).
+
+:func:`simulate` synthesises (or reads) the track, drives the vehicle FMU through
+``fmpy.fmi2.FMU2Slave`` with one instance and preallocated arrays, optionally closes the loop
+with a suspension controller (:mod:`fmu_carbody.control`), and returns a
+:class:`SimulationResult` that computes time-domain Sperling indices and saves itself.
+
+The host passes ``track.dz`` as the chord slope (z_{k+1} − z_k)/h of each wheelset's sampled
+profile, so the FMU's exact step integrates the piecewise-linear interpolant of the track
+samples exactly (DESIGN.md §6). Against the continuous profile that interpolant is a
+triangle-kernel low-pass with gain sinc²(f h) ≈ 1 − (π f h)²/3: at h = 1 ms 0.03 % at 10 Hz,
+0.5 % at 40 Hz, where the Sperling-weighted response is already negligible.
+
+Comfort is evaluated over the window [t_d, T) after the start-up transient t_d
+(:func:`default_transient`). A synthesised track is *periodic random* with exactly that
+window as its period (:func:`run_profile`), so the weighted mean square over the window is the
+harmonic sum Σ B²|H|²S ΔΩ of the spectrum and the time-domain W_z agrees with the covariance
+method to ~1e-4 for any seed. A measured (or otherwise non-periodic) record instead carries
+the ordinary estimation scatter of an RMS: relative standard error 0.15/√(B_e T) in W_z for a
+record of T seconds with statistical bandwidth B_e = (∫G df)²/∫G² df of the weighted PSD G
+(B_e ≈ 0.75 Hz at the centre of the default vehicle: ≈ 1 % for 290 s).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import time as _time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import comfort
+from .interface import INPUTS, MAX_MODES, N_MODES_VARIABLE, PARAMETERS
+from .model import VerticalVehicle
+from .parameters import VehicleParameters
+from .ride import check_speed_kmh
+from .track import (
+    TrackProfile,
+    TrackSpectrum,
+    WheelsetInputs,
+    get_spectrum,
+    required_length,
+    synthesise_profile,
+    wheelset_inputs,
+)
+from .track.synthesis import DEFAULT_MAX_FREQUENCY_HZ
+
+__all__ = [
+    "DEFAULT_OUTPUTS",
+    "SPERLING_METHODS",
+    "Controller",
+    "SimulationResult",
+    "default_transient",
+    "fmu_parameter_values",
+    "min_comfort_duration",
+    "run_profile",
+    "simulate",
+]
+
+#: Outputs recorded by default: carbody accelerations at the centre and above both bogies.
+DEFAULT_OUTPUTS = ("carbody.acc_centre", "carbody.acc_bogie1", "carbody.acc_bogie2")
+#: Time-domain Sperling methods of :meth:`SimulationResult.sperling`.
+SPERLING_METHODS = {
+    "filter": "filter (RMS, time domain)",
+    "band": "band (GB 5599, time domain)",
+}
+#: Label of the analytic comparison value.
+COVARIANCE_LABEL = "covariance (analytic)"
+
+Controller = Callable[[float, Mapping[str, float]], Sequence[float]]
+
+# fmi2Status: OK, Warning, Discard, Error, Fatal, Pending.
+_FMI2_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+# The progress bar is updated once per chunk so that it costs nothing per step.
+_CHUNK = 2000
+
+
+def fmu_parameter_values(params: VehicleParameters) -> tuple[dict[str, float], dict[str, int]]:
+    """FMU parameter values of a vehicle: (Real parameters, Integer parameters) by name.
+
+    The names and the fields they set come from the FMU's interface
+    (:data:`fmu_carbody.interface.PARAMETERS`); sensor positions are not vehicle fields.
+
+    Raises
+    ------
+    ValueError
+        If the vehicle has more bending modes than the FMU supports.
+    """
+    if params.n_modes > MAX_MODES:
+        raise ValueError(
+            f"n_modes = {params.n_modes}: the FMU supports at most {MAX_MODES} bending modes"
+        )
+    real: dict[str, float] = {}
+    for spec in PARAMETERS:
+        if spec.field is None:
+            continue
+        value = getattr(params, spec.field)
+        if spec.index is None:
+            real[spec.name] = float(value)
+        elif spec.index < params.n_modes:
+            real[spec.name] = float(value[spec.index])
+    return real, {N_MODES_VARIABLE.name: params.n_modes}
+
+
+def default_transient(params: VehicleParameters) -> float:
+    """Start-up transient [s] to discard: five time constants of the slowest vehicle mode.
+
+    The FMU starts at rest while the track is already displaced; the free response decays as
+    e^{−σ t} with σ = min |Re λ| over the vehicle poles, so after 5/σ it is below 0.7 % of
+    its start (the perception filter's own 0.22 s transient is far shorter).
+    """
+    sigma = float(np.min(-np.linalg.eigvals(VerticalVehicle(params).A).real))
+    return 5.0 / sigma
+
+
+class _OutputView(Mapping):
+    """Read-only view of the recorded outputs at the current step, for controllers."""
+
+    __slots__ = ("_index", "_row", "_values")
+
+    def __init__(self, values: NDArray[np.float64], index: dict[str, int]) -> None:
+        self._values = values
+        self._index = index
+        self._row = 0
+
+    def __getitem__(self, name: str) -> float:
+        return float(self._values[self._row, self._index[name]])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._index)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Time series of one co-simulation run and what produced it.
+
+    Attributes
+    ----------
+    time : ndarray, shape (n + 1,)
+        Communication times t_k [s].
+    outputs : dict of str to ndarray
+        Each recorded FMU output at t_k (accelerations in m/s², velocities in m/s, ...).
+    inputs : WheelsetInputs
+        The track input used (z, chord slope, velocity at each wheelset).
+    forces : ndarray, shape (n + 1, 2)
+        Actuator forces F_1, F_2 [N] held from t_k (zero when passive).
+    params : VehicleParameters
+    speed_kmh, duration_s, step_s : float
+    track : str
+        Spectrum name, or the measured profile's file.
+    spectrum : TrackSpectrum or None
+        The spectrum the profile was synthesised from (None for a measured profile).
+    seed : int or None
+        Seed of the synthesised realisation (None for a measured profile).
+    controller : str or None
+        ``repr`` of the controller, None when passive.
+    sensors : tuple of float
+        sensor.x[1..3] [m from the leading end].
+    fmu_path : str
+    wall_time_s : float
+        Wall time of the co-simulation loop [s].
+    """
+
+    time: NDArray[np.float64]
+    outputs: dict[str, NDArray[np.float64]]
+    inputs: WheelsetInputs
+    forces: NDArray[np.float64]
+    params: VehicleParameters
+    speed_kmh: float
+    duration_s: float
+    step_s: float
+    track: str
+    spectrum: TrackSpectrum | None
+    seed: int | None
+    controller: str | None
+    sensors: tuple[float, ...]
+    fmu_path: str
+    wall_time_s: float
+    _cache: dict[tuple, float] = field(default_factory=dict, init=False, repr=False)
+
+    # ------------------------------------------------------------------ comfort
+    @property
+    def transient_s(self) -> float:
+        """Default start-up transient discarded before comfort evaluation [s]."""
+        return default_transient(self.params)
+
+    def position(self, output: str) -> float | None:
+        """Carbody position x [m from the leading end] of an acceleration output, else None."""
+        L = self.params.carbody_length
+        l1, l2 = self.params.bogie_positions
+        fixed = {"carbody.acc_centre": L / 2, "carbody.acc_bogie1": l1, "carbody.acc_bogie2": l2}
+        if output in fixed:
+            return fixed[output]
+        for i, x in enumerate(self.sensors, start=1):
+            if output == f"sensor.acc[{i}]":
+                return x
+        return None
+
+    def _record(self, output: str, discard_s: float | None) -> NDArray[np.float64]:
+        if output not in self.outputs:
+            raise ValueError(
+                f"output = {output!r}: not recorded in this run; recorded outputs are "
+                f"{', '.join(self.outputs)}"
+            )
+        discard = self.transient_s if discard_s is None else float(discard_s)
+        if not (math.isfinite(discard) and 0.0 <= discard < self.time[-1]):
+            what = (
+                f"{discard_s!r}" if discard_s is not None else f"None (transient {discard:.3g} s)"
+            )
+            raise ValueError(
+                f"discard_s = {what}: the discarded start must be ≥ 0 and shorter than the run "
+                f"({self.time[-1]:g} s)"
+            )
+        # The half-open window [t_d, T): for a synthesised track exactly one profile period.
+        return self.outputs[output][_analysis_start(discard, self.step_s) : -1]
+
+    def sperling(
+        self,
+        output: str = "carbody.acc_centre",
+        method: str = "filter",
+        discard_s: float | None = None,
+    ) -> float:
+        """Time-domain Sperling index W_z of an acceleration output.
+
+        Parameters
+        ----------
+        output : str
+            A recorded acceleration output, e.g. ``"carbody.acc_centre"``.
+        method : {"filter", "band"}
+            ``"filter"``: W_z = 4.42 a_w^0.3 with a_w the RMS of the acceleration through the
+            discretised perception filter G_s (DESIGN.md §4.2, :func:`comfort.sperling_filter`).
+            ``"band"``: the GB 5599 band method, a cubic norm of spectral lines (§4.3,
+            :func:`comfort.sperling_band`). The two differ for broadband signals.
+        discard_s : float, optional
+            Start-up transient t_d to discard [s]; :attr:`transient_s` by default. The
+            record is the half-open window [t_d, T), for a synthesised track exactly one
+            period of the profile.
+        """
+        if method not in SPERLING_METHODS:
+            raise ValueError(
+                f"method = {method!r}: choose one of {', '.join(map(repr, SPERLING_METHODS))}"
+            )
+        key = (output, method, discard_s)
+        if key not in self._cache:
+            acc = self._record(output, discard_s)
+            fn = comfort.sperling_filter if method == "filter" else comfort.sperling_band
+            self._cache[key] = fn(acc, self.step_s)
+        return self._cache[key]
+
+    def sperling_covariance(self, output: str = "carbody.acc_centre") -> float | None:
+        """W_z predicted by the covariance method for the same vehicle, speed and spectrum.
+
+        None for a measured profile (no spectrum) or an output that is not a carbody point.
+        """
+        x = self.position(output)
+        if self.spectrum is None or x is None:
+            return None
+        key = (output, "covariance", None)
+        if key not in self._cache:
+            from .ride import sperling
+
+            wz = sperling(self.params, self.speed_kmh, [x], self.spectrum, method="covariance")
+            self._cache[key] = float(wz[0])
+        return self._cache[key]
+
+    def comfort_table(self) -> list[dict[str, Any]]:
+        """W_z of every recorded carbody acceleration by each method, with its rating."""
+        rows = []
+        for name in self.outputs:
+            x = self.position(name)
+            if x is None:
+                continue
+            values = {m: self.sperling(name, m) for m in SPERLING_METHODS}
+            values["covariance"] = self.sperling_covariance(name)
+            rows.append(
+                {
+                    "output": name,
+                    "position_m": x,
+                    "wz": values,
+                    "rating": {
+                        m: (None if v is None else comfort.rating(v)) for m, v in values.items()
+                    },
+                }
+            )
+        return rows
+
+    def save(self, directory: str | Path) -> dict[str, Path]:
+        """Write CSV, JSON summary and PNG plots into ``directory`` (atomically per file).
+
+        See :func:`fmu_carbody.results.save_result`.
+        """
+        from .results import save_result
+
+        return save_result(self, directory)
+
+
+# ---------------------------------------------------------------------------- the runner
+def _check_duration(duration_s: float, step_s: float) -> int:
+    for name, value in (("duration_s", duration_s), ("step_s", step_s)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r}: must be a positive finite time in s")
+    n = round(duration_s / step_s)
+    if n < 1 or abs(n * step_s - duration_s) > 1e-9 * duration_s:
+        raise ValueError(
+            f"duration_s = {duration_s!r}: must be a whole number of steps step_s = {step_s!r}"
+        )
+    return n
+
+
+def _analysis_start(transient_s: float, step_s: float) -> int:
+    """Index k₀ of the first sample of the comfort window [t_d, T) (t_d rounded up to a step)."""
+    return math.ceil(transient_s / step_s - 1e-9)
+
+
+def run_profile(
+    params: VehicleParameters | None = None,
+    speed_kmh: float = 200.0,
+    duration_s: float = 60.0,
+    step_s: float = 1e-3,
+    track: str | TrackSpectrum = "german_high",
+    seed: int = 0,
+    max_frequency_hz: float = DEFAULT_MAX_FREQUENCY_HZ,
+) -> TrackProfile:
+    """The profile :func:`simulate` synthesises for these arguments (same seed, same bits).
+
+    Periodic random excitation: the profile repeats with the length V (T − t_d) of the
+    comfort window [t_d, T), so the steady response over the window spans exactly one period
+    and its mean square is the harmonic sum of the spectrum, free of realisation scatter. The
+    start-up transient runs on the end of the same period. Content above min(f_max, 1/(4h))
+    at V is left out (it would alias in the piecewise-linear input).
+    """
+    params = VehicleParameters() if params is None else params
+    V = check_speed_kmh(speed_kmh)
+    n = _check_duration(duration_s, step_s)
+    k0 = _analysis_start(default_transient(params), step_s)
+    period = V * (n - k0) * step_s if k0 < n else None
+    f_max = min(float(max_frequency_hz), 0.25 / step_s)
+    return synthesise_profile(
+        track,
+        required_length(params, V, n * step_s),
+        seed=seed,
+        shortest_wavelength=V / f_max,
+        period=period,
+    )
+
+
+def _track_inputs(
+    track: str | TrackSpectrum | TrackProfile,
+    params: VehicleParameters,
+    speed_kmh: float,
+    t: NDArray[np.float64],
+    seed: int,
+    step_s: float,
+    max_frequency_hz: float,
+) -> tuple[WheelsetInputs, TrackSpectrum | None, str, int | None]:
+    V = check_speed_kmh(speed_kmh)
+    if isinstance(track, TrackProfile):
+        return wheelset_inputs(track, params, V, t), None, track.source, None
+    spectrum = get_spectrum(track)
+    duration = (t.size - 1) * step_s
+    profile = run_profile(params, speed_kmh, duration, step_s, spectrum, seed, max_frequency_hz)
+    name = spectrum.name or type(spectrum).__name__
+    return wheelset_inputs(profile, params, V, t), spectrum, name, seed
+
+
+def _resolve_fmu(fmu_path: str | Path | None) -> Path:
+    if fmu_path is None:
+        from .fmu import ensure_fmu
+
+        return Path(ensure_fmu())
+    path = Path(fmu_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"fmu_path = {str(path)!r}: no such FMU file")
+    return path
+
+
+def _value_references(model_description: Any) -> tuple[dict[str, int], dict[str, Any]]:
+    vrs = {v.name: v.valueReference for v in model_description.modelVariables}
+    variables = {v.name: v for v in model_description.modelVariables}
+    return vrs, variables
+
+
+def _fmi_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
+    """fmi2SetReal, fmi2DoStep, fmi2GetReal taking raw addresses (no per-call conversions)."""
+    vp, sz = ctypes.c_void_p, ctypes.c_size_t
+    real_io = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, sz, vp)
+    do_step = ctypes.CFUNCTYPE(ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+    return (
+        real_io(("fmi2SetReal", dll)),
+        do_step(("fmi2DoStep", dll)),
+        real_io(("fmi2GetReal", dll)),
+    )
+
+
+def simulate(
+    fmu_path: str | Path | None = None,
+    params: VehicleParameters | None = None,
+    speed_kmh: float = 200.0,
+    duration_s: float = 60.0,
+    step_s: float = 1e-3,
+    track: str | TrackSpectrum | TrackProfile = "german_high",
+    seed: int = 0,
+    controller: Controller | None = None,
+    outputs: Sequence[str] = DEFAULT_OUTPUTS,
+    *,
+    sensors: Sequence[float] | None = None,
+    progress: bool = True,
+    max_frequency_hz: float = DEFAULT_MAX_FREQUENCY_HZ,
+) -> SimulationResult:
+    """Run the vehicle FMU over a track and record its outputs.
+
+    Parameters
+    ----------
+    fmu_path : str or Path, optional
+        The FMU; by default the package's own, built once and cached
+        (:func:`fmu_carbody.fmu.ensure_fmu`).
+    params : VehicleParameters, optional
+        Vehicle; the reconstructed defaults when omitted.
+    speed_kmh : float
+        Running speed V [km/h].
+    duration_s : float
+        Simulated time T [s], a whole number of steps.
+    step_s : float
+        Communication step h [s].
+    track : str, TrackSpectrum or TrackProfile
+        A spectrum (name or object) to synthesise a realisation from (seeded, content up to
+        ``max_frequency_hz`` at V, capped at 1/(4h)), or a measured profile
+        (:func:`fmu_carbody.track.read_profile`) sampled as it is.
+    seed : int
+        Seed of the synthesised realisation.
+    controller : callable, optional
+        ``controller(t, outputs) -> (F_1, F_2)`` [N], called every step with the outputs at
+        t_k (see :mod:`fmu_carbody.control`); forces are held over the step. Passive if None.
+    outputs : sequence of str
+        FMU outputs to record (the controller's ``required_outputs`` are added).
+    sensors : sequence of 3 floats, optional
+        sensor.x[1..3] [m from the leading end], within [0, L]; (0, L/2, L) if None.
+    progress : bool
+        Show a progress bar (tqdm, on stderr).
+    max_frequency_hz : float
+        Highest track frequency synthesised at V [Hz].
+
+    Returns
+    -------
+    SimulationResult
+    """
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    from tqdm import tqdm
+
+    params = VehicleParameters() if params is None else params
+    if not isinstance(params, VehicleParameters):
+        raise TypeError(f"params must be a VehicleParameters, got {type(params).__name__}")
+    check_speed_kmh(speed_kmh)
+    n_steps = _check_duration(duration_s, step_s)
+    if controller is not None and not callable(controller):
+        raise ValueError(f"controller = {controller!r}: must be callable (t, outputs) -> (F1, F2)")
+    real_params, int_params = fmu_parameter_values(params)
+    L = params.carbody_length
+    sensors = (0.0, L / 2, L) if sensors is None else tuple(float(x) for x in sensors)
+    if len(sensors) != 3 or not all(0.0 <= x <= L for x in sensors):
+        raise ValueError(
+            f"sensors = {sensors!r}: give 3 positions sensor.x[1..3] in m within [0, L = {L:g}]"
+        )
+    real_params.update({f"sensor.x[{i}]": x for i, x in enumerate(sensors, start=1)})
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    names = list(dict.fromkeys([*outputs, *getattr(controller, "required_outputs", ())]))
+    if not names:
+        raise ValueError("outputs: request at least one output")
+    t = np.arange(n_steps + 1) * step_s
+    inputs, spectrum, track_name, used_seed = _track_inputs(
+        track, params, speed_kmh, t, seed, step_s, max_frequency_hz
+    )
+
+    path = _resolve_fmu(fmu_path)
+    md = fmpy.read_model_description(str(path))
+    vrs, variables = _value_references(md)
+    available_outputs = [n for n, v in variables.items() if v.causality == "output"]
+    for name in names:
+        if name not in available_outputs:
+            raise ValueError(
+                f"output {name!r}: not an output of {path.name}; choose from "
+                f"{', '.join(available_outputs)}"
+            )
+
+    # Inputs in one contiguous array: row k = [z_k (4), dz_k (4), F_k (2)].
+    U = np.zeros((n_steps + 1, 10))
+    U[:, :4] = inputs.z
+    U[:, 4:8] = inputs.chord_slope
+    Y = np.zeros((n_steps + 1, len(names)))
+    # INPUTS is in the model's input order u = [z_w1..4, ż_w1..4, F_1, F_2], as U's columns.
+    vr_in = (ctypes.c_uint * 10)(*(vrs[v.name] for v in INPUTS))
+    vr_out = (ctypes.c_uint * len(names))(*(vrs[n] for n in names))
+
+    unzipdir = fmpy.extract(str(path))
+    started = _time.perf_counter()
+    try:
+        slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="fmu_carbody_host",
+        )
+        slave.instantiate()
+        try:
+            slave.setupExperiment(startTime=0.0, stopTime=float(t[-1]))
+            slave.setReal([vrs[n] for n in real_params], list(real_params.values()))
+            slave.setInteger([vrs[n] for n in int_params], list(int_params.values()))
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+            _loop(slave, U, Y, t, step_s, vr_in, vr_out, names, controller, progress, tqdm)
+            slave.terminate()
+        finally:
+            slave.freeInstance()
+    finally:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+    wall = _time.perf_counter() - started
+
+    return SimulationResult(
+        time=t,
+        outputs={name: Y[:, i].copy() for i, name in enumerate(names)},
+        inputs=inputs,
+        forces=U[:, 8:10].copy(),
+        params=params,
+        speed_kmh=float(speed_kmh),
+        duration_s=float(duration_s),
+        step_s=float(step_s),
+        track=track_name,
+        spectrum=spectrum,
+        seed=used_seed,
+        controller=None if controller is None else repr(controller),
+        sensors=sensors,
+        fmu_path=str(path),
+        wall_time_s=wall,
+    )
+
+
+def _apply(controller: Controller, t: float, view: _OutputView, u: NDArray[np.float64]) -> None:
+    forces = controller(t, view)
+    try:
+        f1, f2 = forces
+        u[8], u[9] = f1, f2
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"controller returned {forces!r} at t = {t:.6g} s: must be two forces (F_1, F_2) in N"
+        ) from None
+
+
+def min_comfort_duration(params: VehicleParameters | None = None) -> float:
+    """Shortest run [s] whose comfort can be rated: the transient plus 2 s of record."""
+    return default_transient(VehicleParameters() if params is None else params) + (
+        comfort.MIN_DURATION
+    )
+
+
+def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -> None:
+    """Step the FMU: set [z_k, dz_k, F_k], do the step from t_k, read the outputs at t_{k+1}.
+
+    Per step: three calls with raw addresses into U and Y (no conversions). Passive runs set
+    the zero forces once and then only the 8 track inputs.
+    """
+    set_real, do_step, get_real = _fmi_functions(slave.dll)
+    comp = slave.component
+    n_out = len(names)
+    u0, urow = U.ctypes.data, U.strides[0]
+    y0, yrow = Y.ctypes.data, Y.strides[0]
+    p_in, p_out = ctypes.addressof(vr_in), ctypes.addressof(vr_out)
+    times = t.tolist()
+
+    def check(status: int, what: str, k: int) -> None:
+        if status > 1:
+            label = _FMI2_STATUS[status] if status < len(_FMI2_STATUS) else str(status)
+            raise RuntimeError(f"{what} returned fmi2{label} at t = {t[k]:.6g} s (step {k})")
+
+    check(get_real(comp, p_out, n_out, y0), "fmi2GetReal", 0)
+    if controller is None:
+        check(set_real(comp, p_in, 10, u0), "fmi2SetReal", 0)  # forces: zero throughout
+    n_set = 10 if controller is not None else 8
+    view = _OutputView(Y, {name: i for i, name in enumerate(names)})
+    n = t.size - 1
+    with tqdm(total=n, disable=not progress, unit="step", unit_scale=True, leave=False) as bar:
+        for start in range(0, n, _CHUNK):
+            stop = min(start + _CHUNK, n)
+            for k in range(start, stop):
+                if controller is not None:
+                    view._row = k
+                    _apply(controller, times[k], view, U[k])
+                s1 = set_real(comp, p_in, n_set, u0 + k * urow)
+                s2 = do_step(comp, times[k], h, 1)
+                s3 = get_real(comp, p_out, n_out, y0 + (k + 1) * yrow)
+                if (s1 | s2 | s3) > 1:  # any status worse than fmi2Warning
+                    check(s1, "fmi2SetReal", k)
+                    check(s2, "fmi2DoStep", k)
+                    check(s3, "fmi2GetReal", k + 1)
+            bar.update(stop - start)
+    U[n, 8:10] = U[n - 1, 8:10] if controller is not None else 0.0
