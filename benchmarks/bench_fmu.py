@@ -5,12 +5,19 @@ accelerations. The reference in the same run is the same discrete system (one ma
 product per step, fmu_carbody.discrete) in a plain Python/numpy loop. Targets (issue 4):
 ≥ 60 000 steps/s through FMU2Slave and FMU / bare-loop time ratio ≤ 2.
 
+Also measured in the same run, to show where the time goes: the same loop through an FMU
+whose callbacks do nothing (the fixed cost of fmpy + pythonfmu per step), and both FMUs driven
+through FMU2Slave's fmi2 functions at raw addresses (the call path of fmu_carbody.host).
+The empty FMU alone costs more than twice the bare loop, so the ratio target cannot be met
+by any pythonfmu FMU through these call paths.
+
     python benchmarks/bench_fmu.py [--steps 100000] [--fmu PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import time
 
@@ -24,6 +31,7 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmu_carbody import VerticalVehicle  # noqa: E402
 from fmu_carbody.discrete import DiscreteVehicle  # noqa: E402
 from fmu_carbody.fmu import ensure_fmu  # noqa: E402
+from fmu_carbody.host import raw_fmi2_functions  # noqa: E402
 from fmu_carbody.interface import output_maps  # noqa: E402
 
 TARGET_RATE = 60_000.0
@@ -37,6 +45,27 @@ def track_inputs(n: int) -> list[list[float]]:
     z = 1e-3 * np.sin(2 * np.pi * 3.0 * t[:, None] - 0.4 * np.arange(4))
     dz = np.diff(z, axis=0) / H
     return np.hstack([z[:-1], dz]).tolist()
+
+
+def run_raw(s: FMU2Slave, vin: list[int], vout: list[int], inputs) -> float:
+    """Seconds for the loop through FMU2Slave's fmi2 functions at raw addresses, the call path
+    of :mod:`fmu_carbody.host` (no per-call ctypes conversions by fmpy)."""
+    set_real, do_step, get_real = raw_fmi2_functions(s.dll)
+    U = np.ascontiguousarray(inputs, dtype=float)
+    Y = np.zeros((len(U), len(vout)))
+    vr_in = (ctypes.c_uint * len(vin))(*vin)
+    vr_out = (ctypes.c_uint * len(vout))(*vout)
+    p_in, p_out, comp = ctypes.addressof(vr_in), ctypes.addressof(vr_out), s.component
+    u0, urow, y0, yrow = U.ctypes.data, U.strides[0], Y.ctypes.data, Y.strides[0]
+    n_in, n_out = len(vin), len(vout)
+    t0 = time.perf_counter()
+    t = 0.0
+    for k in range(len(U)):
+        set_real(comp, p_in, n_in, u0 + k * urow)
+        do_step(comp, t, H, 1)
+        get_real(comp, p_out, n_out, y0 + k * yrow)
+        t += H
+    return time.perf_counter() - t0
 
 
 def bench_fmu(path, inputs) -> tuple[float, dict[str, float]]:
@@ -76,6 +105,7 @@ def bench_fmu(path, inputs) -> tuple[float, dict[str, float]]:
     for _ in range(m):
         get_real(vout)
     parts["getReal(3)"] = (time.perf_counter() - t0) / m
+    parts["raw loop"] = run_raw(s, vin, vout, inputs)
     s.terminate()
     s.freeInstance()
     return elapsed, parts
@@ -113,8 +143,9 @@ class CarbodyBenchEmpty(Fmi2Slave):
 """
 
 
-def bench_empty_fmu(inputs) -> float:
-    """Seconds for the same loop through an FMU whose callbacks do nothing."""
+def bench_empty_fmu(inputs) -> tuple[float, float]:
+    """Seconds for the same loop through an FMU whose callbacks do nothing (fmpy's wrapped
+    calls, then raw addresses)."""
     import tempfile
     from pathlib import Path
 
@@ -144,9 +175,10 @@ def bench_empty_fmu(inputs) -> float:
             get_real(vout)
             t += H
         elapsed = time.perf_counter() - t0
+        raw = run_raw(s, vin, vout, inputs)
         s.terminate()
         s.freeInstance()
-    return elapsed
+    return elapsed, raw
 
 
 def bench_numpy(inputs) -> float:
@@ -176,7 +208,8 @@ def main() -> None:
     inputs = track_inputs(args.steps)
     t_fmu, parts = bench_fmu(path, inputs)
     t_np = bench_numpy(inputs)
-    t_empty = bench_empty_fmu(inputs)
+    t_empty, t_empty_raw = bench_empty_fmu(inputs)
+    t_raw = parts.pop("raw loop")
     rate, rate_np = args.steps / t_fmu, args.steps / t_np
     ratio = t_fmu / t_np
     print(f"FMU {path}")
@@ -193,6 +226,11 @@ def main() -> None:
         f"({1e6 * t_empty / n:.2f} us/step): ratio floor empty / numpy = {t_empty / t_np:.2f}"
     )
     print(f"this FMU's own work per step: {1e6 * (t_fmu - t_empty) / n:.2f} us")
+    print(
+        f"raw fmi2 calls (as fmu_carbody.host): {n / t_raw:10.0f} steps/s "
+        f"({1e6 * t_raw / n:.2f} us/step), ratio {t_raw / t_np:.2f}; "
+        f"empty FMU {1e6 * t_empty_raw / n:.2f} us/step, ratio floor {t_empty_raw / t_np:.2f}"
+    )
     ok_rate, ok_ratio = rate >= TARGET_RATE, ratio <= TARGET_RATIO
     print(f"target >= {TARGET_RATE:.0f} steps/s: {'PASS' if ok_rate else 'FAIL'}")
     print(f"target ratio <= {TARGET_RATIO:g}: {'PASS' if ok_ratio else 'FAIL'}")

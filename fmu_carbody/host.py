@@ -389,8 +389,24 @@ def _value_references(model_description: Any) -> tuple[dict[str, int], dict[str,
     return vrs, variables
 
 
-def _fmi_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
-    """fmi2SetReal, fmi2DoStep, fmi2GetReal taking raw addresses (no per-call conversions)."""
+def raw_fmi2_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
+    """fmi2SetReal, fmi2DoStep, fmi2GetReal of a loaded FMU binary taking raw addresses.
+
+    Parameters
+    ----------
+    dll : ctypes.CDLL
+        The FMU's shared library, e.g. ``fmpy.fmi2.FMU2Slave(...).dll``.
+
+    Returns
+    -------
+    set_real, do_step, get_real : ctypes function pointers
+        ``set_real(component, vr_address, n, values_address)``,
+        ``do_step(component, t, h, no_set_fmu_state_prior)``,
+        ``get_real(component, vr_address, n, values_address)``. Addresses are plain integers
+        (``ctypes.addressof`` of a ``c_uint`` array, ``ndarray.ctypes.data``), so a loop over
+        preallocated arrays makes no per-call conversions; fmpy's wrapped calls cost about
+        5 µs more per step.
+    """
     vp, sz = ctypes.c_void_p, ctypes.c_size_t
     real_io = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, sz, vp)
     do_step = ctypes.CFUNCTYPE(ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_int)
@@ -569,7 +585,7 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -
     Per step: three calls with raw addresses into U and Y (no conversions). Passive runs set
     the zero forces once and then only the 8 track inputs.
     """
-    set_real, do_step, get_real = _fmi_functions(slave.dll)
+    set_real, do_step, get_real = raw_fmi2_functions(slave.dll)
     comp = slave.component
     n_out = len(names)
     u0, urow = U.ctypes.data, U.strides[0]

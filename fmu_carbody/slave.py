@@ -139,8 +139,8 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._discrete: DiscreteVehicle | None = None
         self._G: dict[float, np.ndarray] = {}
         self._n = 0
-        self._xu = np.zeros(0)
-        self._xy = np.zeros(0)
+        self._cur = self._nxt = _StepBuffer(0, 0, 0)
+        self._fast_set = (list(range(self._in0, self._in0 + 8)), list(range(self._in0, self._in1)))
 
     def _register_real(self, spec, kind: int, attrs, start) -> int:
         """Register a Real from an interface :class:`Variable` with (causality, variability,
@@ -258,9 +258,9 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._discrete, x0 = self._build()
         self._G = {}
         n = self._n = self._discrete.n_states
-        self._xu = np.zeros(n + len(INPUTS))
-        self._xy = np.zeros(n + self._discrete.C.shape[0])
-        self._xu[:n] = x0
+        shape = (n, len(INPUTS), self._discrete.C.shape[0])
+        self._cur, self._nxt = _StepBuffer(*shape), _StepBuffer(*shape)
+        self._cur.x[:] = x0
         self._failed = None
         self._initialised = True
         self._refresh_outputs()
@@ -282,9 +282,8 @@ class CarbodyVerticalSlave(Fmi2Slave):
         self._dirty = False
         if d is None:
             return
-        n = self._n
         u = np.array(self._r[self._in0 : self._in1], dtype=float)
-        y = d.C @ self._xu[:n] + d.D @ u
+        y = d.C @ self._cur.x + d.D @ u
         self._r[self._out0 : self._out1] = y.tolist()
 
     # ------------------------------------------------------------------ stepping
@@ -317,14 +316,15 @@ class CarbodyVerticalSlave(Fmi2Slave):
                         f"communication step size h = {step_size!r} must be finite and positive"
                     )
                     return False
-                G = self._discrete.combined(step_size)
+                G = self._cur.step_matrix(self._discrete.combined(step_size))
                 self._G[step_size] = G
-            n = self._n
-            xu, xy = self._xu, self._xy
-            xu[n:] = u
-            np.dot(G, xu, out=xy)
-            xu[:n] = xy[:n]
-            r[self._out0 : self._out1] = xy[n:].tolist()
+            # Double buffering: [x_k; u_k] of one buffer → [x_{k+1}; 0; y_{k+1}] of the other,
+            # then swap, so the hot path copies nothing but the inputs and the outputs.
+            cur, nxt = self._cur, self._nxt
+            cur.u[...] = u
+            np.dot(G, cur.xu, out=nxt.full)
+            self._cur, self._nxt = nxt, cur
+            r[self._out0 : self._out1] = nxt.y.tolist()
             self._dirty = False
             return True
         except Exception as exc:  # nothing may escape a callback
@@ -352,6 +352,11 @@ class CarbodyVerticalSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         try:
             r = self._r
+            if vrs == self._fast_set[0] or vrs == self._fast_set[1]:
+                # A master setting the track inputs (and forces) in order: one slice store.
+                r[self._in0 : self._in0 + len(vrs)] = values
+                self._dirty = True
+                return
             if self._input_vrs.issuperset(vrs):
                 for vr, v in zip(vrs, values, strict=True):
                     r[vr] = v
@@ -433,7 +438,7 @@ class CarbodyVerticalSlave(Fmi2Slave):
             return {
                 "format": "CarbodyVertical-state-1",
                 "values": list(self._r),
-                "x": self._xu[: self._n].tolist(),
+                "x": self._cur.x.tolist(),
                 "initialised": self._initialised,
                 "configured": self._discrete is not None,
                 "failed": self._failed,
@@ -459,13 +464,37 @@ class CarbodyVerticalSlave(Fmi2Slave):
                     outputs = self._r[self._out0 : self._out1]
                     self._configure()  # rebuild the model of the restored parameters
                     self._r[self._out0 : self._out1] = outputs
-                self._xu[: self._n] = state["x"]
+                self._cur.x[:] = state["x"]
             else:
                 self._discrete = None
             self._failed = state["failed"]
             self._dirty = False
         except Exception as exc:
             self._error(f"fmi2SetFMUstate failed: {exc!r}")
+
+
+class _StepBuffer:
+    """One buffer [x; u; y] of the double-buffered step, with views on its parts.
+
+    The step matrix maps ``xu`` = [x_k; u_k] of one buffer to the ``full`` = [x_{k+1}; 0; y]
+    of the other (:meth:`step_matrix` inserts the zero rows), so no state copy is needed.
+    """
+
+    __slots__ = ("full", "u", "x", "xu", "y")
+
+    def __init__(self, n_states: int, n_inputs: int, n_outputs: int) -> None:
+        n, m = n_states, n_inputs
+        self.full = np.zeros(n + m + n_outputs)
+        self.x, self.u, self.y = self.full[:n], self.full[n : n + m], self.full[n + m :]
+        self.xu = self.full[: n + m]
+
+    def step_matrix(self, combined: np.ndarray) -> np.ndarray:
+        """[[Φ, Γ], [0, 0], [CΦ, CΓ + D S]] from :meth:`DiscreteVehicle.combined`."""
+        n, m = self.x.size, self.u.size
+        G = np.zeros((self.full.size, n + m))
+        G[:n] = combined[:n]
+        G[n + m :] = combined[n:]
+        return G
 
 
 def _dependency_union() -> list[list[int]]:
