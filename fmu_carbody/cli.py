@@ -10,7 +10,7 @@ from pathlib import Path
 from .model import VerticalVehicle
 from .parameters import VehicleParameters
 
-__all__ = ["main"]
+__all__ = ["main", "run"]
 
 
 def _load_params(path: str | None) -> VehicleParameters:
@@ -235,5 +235,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def run() -> None:
+    """Console entry point: :func:`main`, then exit without the native teardown that can abort
+    after an FMU run (DESIGN.md §6); results are on disk by then, the exit status is main's."""
+    from .fmu import exit_skipping_native_teardown
+
+    status = main()
+    exit_skipping_native_teardown(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

@@ -34,6 +34,8 @@ __all__ = [
     "build_fmu",
     "cache_dir",
     "ensure_fmu",
+    "exit_skipping_native_teardown",
+    "fmu_binary_loaded",
     "source_digest",
 ]
 
@@ -230,3 +232,27 @@ def ensure_fmu() -> Path:
         except (OSError, zipfile.BadZipFile):
             pass  # damaged entry: rebuild over it
     return build_fmu(target_dir)
+
+
+def fmu_binary_loaded() -> bool:
+    """True if this process has loaded a CarbodyVertical FMU binary (Linux: /proc/self/maps)."""
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as fh:
+            return any(MODEL_IDENTIFIER in line for line in fh)
+    except OSError:
+        return False
+
+
+def exit_skipping_native_teardown(status: int) -> None:
+    """End the process with ``status`` now, if it loaded the FMU binary; else return.
+
+    Process exit with a numpy/scipy pythonfmu FMU loaded can abort intermittently in glibc
+    during native library teardown ("corrupted double-linked list", DESIGN.md §6), after all
+    work is done. Call this once everything is written: it flushes stdout/stderr and calls
+    ``os._exit(status)``, which skips that teardown, so the exit status is the program's own.
+    """
+    if not fmu_binary_loaded():
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(int(status))

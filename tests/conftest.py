@@ -27,23 +27,14 @@ def fmu_path(tmp_path_factory):
     return build_fmu(tmp_path_factory.mktemp("fmu"))
 
 
-def _fmu_binary_loaded() -> bool:
-    try:
-        with open("/proc/self/maps", encoding="utf-8", errors="replace") as fh:
-            return any("CarbodyVertical" in line for line in fh)
-    except OSError:
-        return False
-
-
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
     # Last hook of the session: reports (JUnit XML, terminal summary) are written by now.
-    if _fmu_binary_loaded() and not hasattr(sys, "pypy_version_info"):
-        status = getattr(config, "_fmu_exitstatus", None)
-        if status is not None:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(int(status))
+    from fmu_carbody.fmu import exit_skipping_native_teardown
+
+    status = getattr(config, "_fmu_exitstatus", None)
+    if status is not None and not hasattr(sys, "pypy_version_info"):
+        exit_skipping_native_teardown(int(status))
 
 
 def pytest_sessionfinish(session, exitstatus):
