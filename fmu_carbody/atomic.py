@@ -16,9 +16,23 @@ from typing import IO
 
 __all__ = ["atomic_write"]
 
-# Read once at import: os.umask can only be read by setting it.
+# Read once at import as a fallback: os.umask can only be read by setting it, which races
+# with other threads creating files.
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+
+
+def _umask() -> int:
+    """The process's current umask: from /proc/self/status (Linux ≥ 4.7, no side effect),
+    else the value at import."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    return _UMASK
 
 
 @contextlib.contextmanager
@@ -47,7 +61,7 @@ def atomic_write(path: str | Path, mode: str = "w", **open_kwargs: object) -> It
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         # mkstemp makes the file private (0600); give it the permissions open() would.
-        os.chmod(tmp, 0o666 & ~_UMASK)
+        os.chmod(tmp, 0o666 & ~_umask())
         with os.fdopen(fd, mode, **open_kwargs) as fh:  # type: ignore[call-overload]
             yield fh
             fh.flush()

@@ -27,6 +27,7 @@ import zipfile
 from pathlib import Path
 
 from . import __version__
+from .atomic import atomic_write
 
 __all__ = [
     "FMU_NAME",
@@ -46,7 +47,15 @@ CACHE_ENV = "FMU_CARBODY_CACHE"
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 #: Modules copied into the FMU; they import each other relatively and need numpy + scipy only.
-_SHIPPED = ("parameters.py", "beam.py", "model.py", "discrete.py", "interface.py", "slave.py")
+_SHIPPED = (
+    "parameters.py",
+    "beam.py",
+    "model.py",
+    "discrete.py",
+    "interface.py",
+    "slave.py",
+    "atomic.py",  # stdlib only; VehicleParameters.to_toml writes through it
+)
 _SHIPPED_EXTRA = ("fmu.py", "fmu_doc.py")  # not shipped, but they shape the FMU: in the digest
 
 _SCRIPT = '''"""pythonfmu entry point of the {model} FMU (fmu_carbody {version}).
@@ -68,7 +77,7 @@ class _ScriptModule(_types.ModuleType):
     # module, every fmi2Instantiate drops a reference to this module's __dict__ that it never
     # took, so the dict is freed while in use (heap corruption, "corrupted double-linked list"
     # aborts). With attribute access routed through Python, the count stays balanced
-    # (tests/test_fmu_process.py measures it).
+    # (tests/test_fmu_hosts.py::test_instantiation_keeps_reference_counts_balanced measures it).
     def __getattribute__(self, name):
         return super().__getattribute__(name)
 
@@ -136,8 +145,9 @@ def _import_scope():
 def build_fmu(out_dir: str | os.PathLike = "dist") -> Path:
     """Build ``out_dir/CarbodyVertical.fmu`` and return its path.
 
-    The file is written atomically (built in a temporary file, then renamed), so a reader
-    never sees a half-written FMU.
+    The file is written atomically (:func:`fmu_carbody.atomic.atomic_write`: a temporary
+    file, then renamed), so a reader never sees a half-written FMU; its mode follows the
+    umask like any file the user creates.
 
     Parameters
     ----------
@@ -172,15 +182,8 @@ def build_fmu(out_dir: str | os.PathLike = "dist") -> Path:
                 canSerializeFMUstate=True,
             )
         _check_archive(Path(built))
-        fd, partial = tempfile.mkstemp(prefix=f".{FMU_NAME}.", suffix=".part", dir=out)
-        os.close(fd)
-        try:
-            shutil.copyfile(built, partial)
-            os.replace(partial, out / FMU_NAME)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(partial)
-            raise
+        with open(built, "rb") as src, atomic_write(out / FMU_NAME, "wb") as dst:
+            shutil.copyfileobj(src, dst)
     return out / FMU_NAME
 
 

@@ -248,14 +248,21 @@ class VehicleParameters:
         return cls.from_dict(data, source=str(path))
 
     def to_toml(self, path: str | Path) -> None:
-        """Write every field to ``path`` as TOML, readable by :meth:`from_toml`."""
+        """Write every field to ``path`` as TOML, readable by :meth:`from_toml`.
+
+        The file is written atomically (:func:`fmu_carbody.atomic.atomic_write`), so an
+        interrupted write leaves the previous file, never a truncated one.
+        """
+        from .atomic import atomic_write  # here, not at import: nothing to do inside the FMU
+
         lines = ["# fmu_carbody vehicle parameters, SI units (DESIGN.md §2.5)"]
         for key, value in self.to_dict().items():
             if isinstance(value, list):
                 lines.append(f"{key} = [{', '.join(repr(float(v)) for v in value)}]")
             else:
                 lines.append(f"{key} = {float(value)!r}")
-        Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        with atomic_write(path) as fh:
+            fh.write("\n".join(lines) + "\n")
 
     def replace(self, **changes: Any) -> VehicleParameters:
         """Shorthand for :func:`dataclasses.replace`."""

@@ -14,9 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 import re
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -25,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import claims as claims_mod
+from .atomic import atomic_write
 from .comfort import rating
 from .geometry_filter import (
     bounce_gain,
@@ -59,15 +58,9 @@ class Figure:
 
 # ---------------------------------------------------------------------------- atomic files
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``data`` to ``path`` atomically (:func:`fmu_carbody.atomic.atomic_write`)."""
+    with atomic_write(path, "wb") as fh:
+        fh.write(data)
 
 
 def _write_csv(path: Path, header: Sequence[str], rows: np.ndarray) -> None:
