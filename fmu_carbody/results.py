@@ -3,17 +3,25 @@
 :func:`save_result` writes, each file atomically (temporary file, then rename, see
 :mod:`fmu_carbody.atomic`) so that an interrupted save never leaves a half-written file:
 
-* ``timeseries.csv``: time, every recorded output, the track input and the actuator forces;
+* ``timeseries.csv``: time, every recorded output, the track input and the actuator forces,
+  one column each, headed ``name [unit]`` (units as in the FMU, e.g. ``carbody.acc_centre
+  [m/s2]``);
 * ``acceleration.png``: the carbody acceleration time series;
 * ``psd.png``: their Welch PSD against the analytic PSD (:func:`fmu_carbody.ride.acceleration_psd`);
 * ``summary.json`` (written last, so its presence marks a complete result): parameters,
   speed, track, seed, W_z per position and method, and the covariance prediction.
+
+Saving into a folder that holds an earlier result first deletes its ``summary.json``, so an
+interrupted re-save never leaves new files next to a summary that marks them complete.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,7 +34,7 @@ from .atomic import atomic_write
 if TYPE_CHECKING:
     from .host import SimulationResult
 
-__all__ = ["FILES", "format_comfort_table", "save_result", "summary"]
+__all__ = ["FILES", "format_comfort_table", "prepare_output_dir", "save_result", "summary"]
 
 #: The files :func:`save_result` writes, in writing order.
 FILES = ("timeseries.csv", "acceleration.png", "psd.png", "summary.json")
@@ -97,13 +105,21 @@ def format_comfort_table(result: SimulationResult) -> str:
     return "\n".join(lines)
 
 
+def _csv_header(result: SimulationResult) -> list[str]:
+    """Column names of ``timeseries.csv``: ``name [unit]``, units as the FMU declares them."""
+    from .interface import INPUTS, output_maps
+    from .model import VerticalVehicle
+
+    units = {v.name: v.unit for v in output_maps(VerticalVehicle(result.params), result.sensors)}
+    units.update({v.name: v.unit for v in INPUTS})
+    names = [*result.outputs, *(v.name for v in INPUTS)]  # inputs: z (4), dz (4), force (2)
+    return ["time [s]", *(f"{name} [{units[name]}]" for name in names)]
+
+
 def _write_csv(result: SimulationResult, path: Path) -> None:
     cols = [result.time[:, None], *(v[:, None] for v in result.outputs.values())]
     cols += [result.inputs.z, result.inputs.chord_slope, result.forces]
-    header = ["time_s", *result.outputs]
-    header += [f"track.z[{j}]" for j in range(1, 5)]
-    header += [f"track.dz[{j}]" for j in range(1, 5)]
-    header += ["actuator.force[1]", "actuator.force[2]"]
+    header = _csv_header(result)
     with atomic_write(path) as fh:
         fh.write(",".join(header) + "\n")
         np.savetxt(fh, np.hstack(cols), fmt="%.10g", delimiter=",")
@@ -158,20 +174,50 @@ def _plot_psd(result: SimulationResult, names: list[str], path: Path) -> None:
     _save_figure(fig, path)
 
 
+def prepare_output_dir(directory: str | Path) -> Path:
+    """Create ``directory`` if needed and check that files can be written into it.
+
+    Call it before a long run, so that an unusable folder fails at once, not after the run.
+
+    Raises
+    ------
+    OSError
+        Naming the folder: it exists and is not a directory, cannot be created, or is not
+        writable.
+    """
+    out = Path(directory)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"output folder {str(out)!r}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        # The only reliable test of writability (permissions, read-only mounts, /proc, ...).
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise OSError(
+            f"output folder {str(out)!r}: cannot be created or written ({exc.strerror or exc})"
+        ) from None
+    return out
+
+
 def save_result(result: SimulationResult, directory: str | Path) -> dict[str, Path]:
     """Write the files of :data:`FILES` into ``directory`` (created if needed).
 
     Each file is written to a temporary name and renamed, so none is ever half-written;
-    ``summary.json`` comes last and marks a complete result.
+    ``summary.json`` comes last and marks a complete result. An earlier ``summary.json`` in
+    ``directory`` is deleted before anything is written.
 
     Returns
     -------
     dict of str to Path
         File name → path written.
     """
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_dir(directory)
     paths = {name: out / name for name in FILES}
+    # Unmark the earlier result first: from here until the new summary is renamed into
+    # place, the folder holds no summary.json, i.e. no complete result.
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(paths["summary.json"])
     names = _carbody_outputs(result)
     _write_csv(result, paths["timeseries.csv"])
     if names:

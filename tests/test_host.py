@@ -261,7 +261,15 @@ def test_save_writes_csv_json_and_plots(short_run, tmp_path):
     assert data["methods"]["covariance"] == "covariance (analytic)"
     table = np.loadtxt(paths["timeseries.csv"], delimiter=",", skiprows=1)
     header = paths["timeseries.csv"].read_text().split("\n", 1)[0].split(",")
-    assert header[:4] == ["time_s", *DEFAULT_OUTPUTS]
+    # Every column carries its unit (the FMU's): accelerations, track z and dz, forces.
+    assert header == [
+        "time [s]",
+        *(f"{name} [m/s2]" for name in DEFAULT_OUTPUTS),
+        *(f"track.z[{j}] [m]" for j in range(1, 5)),
+        *(f"track.dz[{j}] [m/s]" for j in range(1, 5)),
+        "actuator.force[1] [N]",
+        "actuator.force[2] [N]",
+    ]
     assert table.shape == (short_run.time.size, 4 + 4 + 4 + 2)
     np.testing.assert_allclose(table[:, 0], short_run.time, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(table[:, 1], short_run.outputs[CENTRE], rtol=1e-9, atol=1e-15)
@@ -303,6 +311,40 @@ def test_interrupted_overwrite_keeps_the_previous_file(short_run, tmp_path, monk
         short_run.save(out)
     assert (out / "timeseries.csv").read_bytes() == before
     assert _leftovers(out) == []
+
+
+def test_interrupted_resave_unmarks_the_earlier_result(short_run, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    short_run.save(out)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    # Interrupted after the new timeseries.csv: the earlier summary.json must not stay next
+    # to it, marking the folder as a complete result that it no longer is.
+    monkeypatch.setattr(results_mod, "_plot_time", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        short_run.save(out)
+    assert not (out / "summary.json").exists()
+    assert (out / "timeseries.csv").exists() and _leftovers(out) == []
+    monkeypatch.undo()
+    short_run.save(out)  # and a complete save marks it again
+    assert sorted(p.name for p in out.iterdir()) == sorted(FILES)
+
+
+def test_unusable_output_folder_is_a_clear_error(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    with pytest.raises(NotADirectoryError, match=f"output folder {str(afile)!r}: exists and is"):
+        results_mod.prepare_output_dir(afile)
+    assert afile.read_text() == "keep"
+    with pytest.raises(OSError, match=f"output folder {str(afile / 'sub')!r}: cannot be created"):
+        results_mod.prepare_output_dir(afile / "sub")
+    if os.path.isdir("/proc/self"):  # Linux: a folder no one can create
+        with pytest.raises(OSError, match="output folder '/proc/x': cannot be created"):
+            results_mod.prepare_output_dir("/proc/x")
+    made = results_mod.prepare_output_dir(tmp_path / "a" / "b")
+    assert made.is_dir() and list(made.iterdir()) == []  # the write probe leaves nothing
 
 
 def test_atomic_write_replaces_only_on_success(tmp_path):

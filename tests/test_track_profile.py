@@ -6,6 +6,7 @@ import pytest
 from fmu_carbody import VehicleParameters
 from fmu_carbody.track import (
     TrackProfile,
+    check_profile_length,
     read_profile,
     synthesise_inputs,
     wheelset_inputs,
@@ -105,6 +106,23 @@ def test_bad_file_errors_name_file_line_and_problem(tmp_path, text, message):
     assert str(info.value).startswith(f"{path}, line ")
 
 
+@pytest.mark.parametrize(
+    "text, problem",
+    [
+        ("", "file is empty"),
+        ("\n# a comment\n\n", "file is empty"),
+        ("distance,z\n", "no data rows after the header (line 1)"),
+        ("# measured 2026\n\ndistance,z\n\n", "no data rows after the header (line 3)"),
+    ],
+)
+def test_empty_or_header_only_file_says_so(tmp_path, text, problem):
+    path = tmp_path / "p.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError) as info:
+        read_profile(path)
+    assert str(info.value) == f"{path}: {problem}: a profile needs at least 4 points"
+
+
 def test_profile_shorter_than_the_run_names_file_and_last_line(tmp_path):
     path = tmp_path / "short.csv"
     path.write_text(GOOD)
@@ -113,6 +131,9 @@ def test_profile_shorter_than_the_run_names_file_and_last_line(tmp_path):
     with pytest.raises(ValueError, match=r"short.csv, line 6: profile shorter than the run") as e:
         wheelset_inputs(p, params, 10.0, [0.0, 1.0])
     assert "ends at s = 4 m" in str(e.value) and "up to 30 m" in str(e.value)
+    with pytest.raises(ValueError) as before_sampling:  # the check alone, e.g. before a run
+        check_profile_length(p, params, 10.0, 1.0)
+    assert str(before_sampling.value) == str(e.value)
 
 
 def test_missing_file_is_an_os_error(tmp_path):

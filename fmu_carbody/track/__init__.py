@@ -10,6 +10,7 @@ four wheelsets with exact delays (DESIGN.md §3.3).
 from .profile import (
     TrackProfile,
     WheelsetInputs,
+    check_profile_length,
     read_profile,
     required_length,
     wheelset_inputs,
@@ -35,6 +36,7 @@ __all__ = [
     "TrackProfile",
     "TrackSpectrum",
     "WheelsetInputs",
+    "check_profile_length",
     "get_spectrum",
     "read_profile",
     "required_length",

@@ -29,6 +29,7 @@ from ..parameters import VehicleParameters
 __all__ = [
     "TrackProfile",
     "WheelsetInputs",
+    "check_profile_length",
     "read_profile",
     "required_length",
     "wheelset_inputs",
@@ -201,6 +202,29 @@ def required_length(params: VehicleParameters, speed: float, duration: float) ->
     return speed * duration + _offsets(params)[-1]
 
 
+def check_profile_length(
+    profile: TrackProfile, params: VehicleParameters, speed: float, duration: float
+) -> None:
+    """Check that ``profile`` is long enough for a run of ``duration`` [s] at ``speed`` [m/s].
+
+    Raises
+    ------
+    ValueError
+        If it is shorter than :func:`required_length`, naming its source and last line.
+    """
+    V = _check_speed(speed)
+    d4 = _offsets(params)[-1]
+    needed = profile.start + d4 + V * duration
+    if needed > profile.end * (1 + 1e-12) + 1e-9:
+        where = f", line {profile.last_line}" if profile.last_line is not None else ""
+        raise ValueError(
+            f"{profile.source}{where}: profile shorter than the run: it ends at "
+            f"s = {profile.end:.6g} m but {duration:.6g} s at {V:.6g} m/s from "
+            f"s = {profile.start:.6g} m need s up to {needed:.6g} m "
+            f"(V T + wheelset spacing {d4:.6g} m)"
+        )
+
+
 def wheelset_inputs(
     profile: TrackProfile,
     params: VehicleParameters,
@@ -233,17 +257,9 @@ def wheelset_inputs(
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
         raise ValueError("time must be a strictly increasing 1-D array of ≥ 2 times from t = 0")
+    check_profile_length(profile, params, V, float(t[-1]))
     d = np.asarray(_offsets(params))
     s1_0 = profile.start + d[-1]
-    needed = s1_0 + V * t[-1]
-    if needed > profile.end * (1 + 1e-12) + 1e-9:
-        where = f", line {profile.last_line}" if profile.last_line is not None else ""
-        raise ValueError(
-            f"{profile.source}{where}: profile shorter than the run: it ends at "
-            f"s = {profile.end:.6g} m but {t[-1]:.6g} s at {V:.6g} m/s from "
-            f"s = {profile.start:.6g} m need s up to {needed:.6g} m "
-            f"(V T + wheelset spacing {d[-1]:.6g} m)"
-        )
     s = s1_0 + V * t[:, None] - d[None, :]
     z = profile(s)
     vel = V * profile.gradient(s)
@@ -291,7 +307,8 @@ def read_profile(path: str | Path) -> TrackProfile:
     ------
     ValueError
         Naming the file, the line and the problem: a missing column, a non-numeric (or
-        non-finite) cell, a distance that does not increase, or fewer than 4 points.
+        non-finite) cell, a distance that does not increase, or fewer than 4 points; or an
+        empty file, or one with a header and no data rows.
     OSError
         If the file cannot be read.
     """
@@ -299,6 +316,7 @@ def read_profile(path: str | Path) -> TrackProfile:
     s: list[float] = []
     z: list[float] = []
     last = 0
+    header: int | None = None  # line of the header, if any
     header_allowed = True
     with path.open(newline="", encoding="utf-8") as fh:
         for lineno, row in enumerate(csv.reader(fh), start=1):
@@ -310,6 +328,7 @@ def read_profile(path: str | Path) -> TrackProfile:
             is_header = header_allowed and all(v is None for v in values)
             header_allowed = False
             if is_header:
+                header = lineno
                 continue
             if len(cells) < 2 or cells[1] == "":  # (values has 2 entries from here on)
                 raise ValueError(
@@ -331,6 +350,12 @@ def read_profile(path: str | Path) -> TrackProfile:
             s.append(values[0])  # type: ignore[arg-type]
             z.append(values[1])  # type: ignore[arg-type]
             last = lineno
+    if not s:
+        if header is not None:
+            problem = f"no data rows after the header (line {header})"
+        else:  # nothing but blank lines and comments, if anything
+            problem = "file is empty"
+        raise ValueError(f"{path}: {problem}: a profile needs at least 4 points")
     if len(s) < 4:
         raise ValueError(f"{path}, line {last}: a profile needs at least 4 points, got {len(s)}")
     return TrackProfile(np.array(s), np.array(z), source=str(path), last_line=last)
