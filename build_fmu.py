@@ -2,7 +2,7 @@
 
 import sys
 
-from fmu_carbody.cli import main
+from fmu_carbody.cli import build_main
 
 if __name__ == "__main__":
-    sys.exit(main(["build", *sys.argv[1:]]))
+    sys.exit(build_main())

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
 from .model import VerticalVehicle
 from .parameters import VehicleParameters
 
-__all__ = ["main", "run"]
+__all__ = ["build_main", "main", "run"]
 
 
 def _load_params(path: str | None) -> VehicleParameters:
@@ -25,42 +27,80 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_controller_options(args: argparse.Namespace) -> None:
+    if args.controller == "skyhook":
+        return
+    for option, value in (("--gain", args.gain), ("--force-limit", args.force_limit)):
+        if value is not None:
+            raise ValueError(
+                f"{option} {value:g}: sets the skyhook controller; give it with "
+                f"--controller skyhook (the controller is {args.controller!r})"
+            )
+
+
+def _progress(args: argparse.Namespace) -> bool:
+    """--progress / --no-progress, else a bar only on a terminal (no ``\\r`` frames in logs)."""
+    return sys.stderr.isatty() if args.progress is None else args.progress
+
+
 def _run_and_save(args: argparse.Namespace, out: str) -> int:
-    """Run the host (:func:`fmu_carbody.host.simulate`), print the comfort table, save."""
+    """Check every input and the output folder, then run the host
+    (:func:`fmu_carbody.host.simulate`), print the comfort table and save the results."""
     from .control import Skyhook
-    from .host import min_comfort_duration, simulate
-    from .results import format_comfort_table
+    from .host import check_fmu, check_run, min_comfort_duration, simulate
+    from .results import format_comfort_table, prepare_output_dir
     from .track import read_profile
 
+    # Everything that can be wrong with the input fails here, before the FMU is prepared.
     params = _load_params(args.params)
+    check_run(params, args.speed, args.duration, args.step)
     shortest = min_comfort_duration(params)
     if not args.duration >= shortest:
         raise ValueError(
             f"--duration {args.duration:g}: must be at least {shortest:.1f} s (the discarded "
             "start-up transient plus 2 s of record to rate)"
         )
-    track = read_profile(args.profile) if args.profile else args.track
-    controller = Skyhook(args.gain, args.force_limit) if args.controller == "skyhook" else None
-    if args.fmu is None:
-        from .fmu import ensure_fmu
+    track = args.track
+    if args.profile:
+        track = read_profile(args.profile)
+        check_run(params, args.speed, args.duration, args.step, track)  # long enough?
+    _check_controller_options(args)
+    controller = None
+    if args.controller == "skyhook":
+        controller = Skyhook(
+            SKYHOOK["gain"] if args.gain is None else args.gain,
+            SKYHOOK["force_limit"] if args.force_limit is None else args.force_limit,
+        )
+    if args.fmu is not None:
+        check_fmu(args.fmu)
+    existed = Path(out).exists()
+    folder = prepare_output_dir(out)
+    try:
+        if args.fmu is None:
+            from .fmu import ensure_fmu
 
-        print("Preparing the vehicle FMU (built once, then cached) ...", flush=True)
-        args.fmu = ensure_fmu()
-    print(f"FMU: {args.fmu}", flush=True)
-    result = simulate(
-        fmu_path=args.fmu,
-        params=params,
-        speed_kmh=args.speed,
-        duration_s=args.duration,
-        step_s=args.step,
-        track=track,
-        seed=args.seed,
-        controller=controller,
-        progress=not args.no_progress,
-    )
-    print(format_comfort_table(result))
-    paths = result.save(out)
-    print(f"\nResults saved in {Path(out).resolve()}: {', '.join(p.name for p in paths.values())}")
+            print("Preparing the vehicle FMU (built once, then cached) ...", flush=True)
+            args.fmu = ensure_fmu()
+        print(f"FMU: {args.fmu}", flush=True)
+        result = simulate(
+            fmu_path=args.fmu,
+            params=params,
+            speed_kmh=args.speed,
+            duration_s=args.duration,
+            step_s=args.step,
+            track=track,
+            seed=args.seed,
+            controller=controller,
+            progress=_progress(args),
+        )
+        print(format_comfort_table(result))
+        paths = result.save(folder)
+    except BaseException:
+        if not existed:  # leave no empty folder behind a failed or interrupted run
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+    print(f"\nResults saved in {folder.resolve()}: {', '.join(p.name for p in paths.values())}")
     return 0
 
 
@@ -89,16 +129,18 @@ DEMO = {
     "track": "german_high",
     "seed": 0,
     "controller": "none",
-    "gain": 0.0,
-    "force_limit": 10e3,
+    "gain": None,
+    "force_limit": None,
 }
+#: Defaults of ``--gain`` and ``--force-limit`` with ``--controller skyhook``.
+SKYHOOK = {"gain": 40e3, "force_limit": 10e3}
 
 
 def _add_run_options(p: argparse.ArgumentParser, demo: bool) -> None:
     p.add_argument(
         "--fmu", metavar="FILE", help="FMU to run (default: build or reuse this package's)"
     )
-    p.add_argument("--no-progress", action="store_true", help="do not show a progress bar")
+    _add_progress_options(p)
     if demo:
         p.add_argument(
             "--out",
@@ -133,12 +175,34 @@ def _add_run_options(p: argparse.ArgumentParser, demo: bool) -> None:
         help="active suspension controller (default: none, passive)",
     )
     p.add_argument(
-        "--gain", type=float, default=40e3, help="skyhook gain c_sky [N s/m] (default: 40e3)"
+        "--gain",
+        type=float,
+        help=f"skyhook gain c_sky [N s/m] (with --controller skyhook; default {SKYHOOK['gain']:g})",
     )
     p.add_argument(
-        "--force-limit", type=float, default=10e3, help="actuator force limit [N] (default: 10e3)"
+        "--force-limit",
+        type=float,
+        help="skyhook actuator force limit [N] (with --controller skyhook; default "
+        f"{SKYHOOK['force_limit']:g})",
     )
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+
+
+def _add_progress_options(p: argparse.ArgumentParser) -> None:
+    group = p.add_mutually_exclusive_group()
+    group.add_argument(
+        "--progress",
+        action="store_const",
+        const=True,
+        help="show a progress bar on stderr even when it is not a terminal",
+    )
+    group.add_argument(
+        "--no-progress",
+        dest="progress",
+        action="store_const",
+        const=False,
+        help="do not show a progress bar (default: shown on a terminal only)",
+    )
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -173,7 +237,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     report = reproduce(
-        args.out, _load_params(args.params), quick=args.quick, progress=not args.no_progress
+        args.out, _load_params(args.params), quick=args.quick, progress=_progress(args)
     )
     print(f"wrote figures, CSV data and {report}")
     return 0
@@ -196,9 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job: default vehicle, 200 km/h, 120 s, W_z table")
     _add_run_options(p, demo=True)
     p.set_defaults(func=_cmd_demo)
-    p = sub.add_parser("build", help="build the CarbodyVertical.fmu co-simulation FMU")
-    p.add_argument("--out", metavar="DIR", default="dist", help="output directory (default: dist)")
-    p.set_defaults(func=_cmd_build)
+    p = sub.add_parser("build", help=BUILD_HELP)
+    _add_build_options(p)
 
     from .ride import METHODS
     from .track import spectrum_names
@@ -220,19 +283,69 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--params", metavar="FILE", help="vehicle parameter TOML file")
     p.add_argument("--quick", action="store_true", help="coarse grids (pipeline check only)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_progress_options(p)
     p.set_defaults(func=_cmd_reproduce)
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+BUILD_HELP = "build the CarbodyVertical.fmu co-simulation FMU"
+
+
+def _add_build_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", metavar="DIR", default="dist", help="output directory (default: dist)")
+    p.set_defaults(func=_cmd_build, command="build")
+
+
+def _is_negative_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return token.startswith("-")
+
+
+def _attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--step -1e-3`` → ``--step=-1e-3``.
+
+    argparse takes a token starting with ``-`` for an option unless it looks like a plain
+    negative number (no exponent), so ``--step -1e-3`` would fail with "expected one
+    argument". Attached, the value reaches the option's own check, which names it.
+    """
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _is_negative_number(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
+def _dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None, name: str) -> int:
+    args = parser.parse_args(_attach_negative_values(sys.argv[1:] if argv is None else argv))
+    prog = name.format(command=args.command)
     try:
         return int(args.func(args))
-    except (ValueError, OSError) as exc:
-        print(f"fmu-carbody {args.command}: error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        # Results are written atomically, summary.json last: nothing is left half-written.
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError, RuntimeError, zipfile.BadZipFile) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``fmu-carbody COMMAND ...``: the exit status (0 done, 2 error, 130 interrupted)."""
+    return _dispatch(build_parser(), argv, "fmu-carbody {command}")
+
+
+def build_main(argv: Sequence[str] | None = None) -> int:
+    """``python build_fmu.py [--out DIR]``: ``fmu-carbody build`` under the script's name."""
+    parser = argparse.ArgumentParser(
+        prog="build_fmu.py", description=f"{BUILD_HELP[0].upper()}{BUILD_HELP[1:]}."
+    )
+    _add_build_options(parser)
+    return _dispatch(parser, argv, "build_fmu.py")
 
 
 def run() -> None:

@@ -26,6 +26,8 @@ from __future__ import annotations
 import ctypes
 import math
 import shutil
+import signal
+import threading
 import time as _time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +46,7 @@ from .track import (
     TrackProfile,
     TrackSpectrum,
     WheelsetInputs,
+    check_profile_length,
     get_spectrum,
     required_length,
     synthesise_profile,
@@ -56,6 +59,8 @@ __all__ = [
     "SPERLING_METHODS",
     "Controller",
     "SimulationResult",
+    "check_fmu",
+    "check_run",
     "default_transient",
     "fmu_parameter_values",
     "min_comfort_duration",
@@ -316,6 +321,40 @@ def _check_duration(duration_s: float, step_s: float) -> int:
     return n
 
 
+def check_run(
+    params: VehicleParameters,
+    speed_kmh: float,
+    duration_s: float,
+    step_s: float,
+    track: object = None,
+) -> int:
+    """Check the arguments of a run before anything expensive (no synthesis, no FMU).
+
+    Parameters
+    ----------
+    params : VehicleParameters
+    speed_kmh, duration_s, step_s : float
+        V [km/h] > 0, T [s] > 0 a whole number of steps h [s] > 0, all finite.
+    track : optional
+        If a :class:`~fmu_carbody.track.TrackProfile`, it must cover the run.
+
+    Returns
+    -------
+    int
+        The number of steps T / h.
+
+    Raises
+    ------
+    ValueError
+        Naming the bad value and the rule.
+    """
+    V = check_speed_kmh(speed_kmh)
+    n = _check_duration(duration_s, step_s)
+    if isinstance(track, TrackProfile):
+        check_profile_length(track, params, V, n * step_s)
+    return n
+
+
 def _analysis_start(transient_s: float, step_s: float) -> int:
     """Index k₀ of the first sample of the comfort window [t_d, T) (t_d rounded up to a step)."""
     return math.ceil(transient_s / step_s - 1e-9)
@@ -372,15 +411,57 @@ def _track_inputs(
     return wheelset_inputs(profile, params, V, t), spectrum, name, seed
 
 
-def _resolve_fmu(fmu_path: str | Path | None) -> Path:
-    if fmu_path is None:
-        from .fmu import ensure_fmu
+def check_fmu(fmu_path: str | Path) -> Any:
+    """Check that ``fmu_path`` is a readable CarbodyVertical co-simulation FMU.
 
-        return Path(ensure_fmu())
+    Cheap (reads the model description only): call it before a long preparation.
+
+    Returns
+    -------
+    fmpy.model_description.ModelDescription
+        The FMU's model description.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no such file.
+    ValueError
+        Naming the file: not a zip archive, no ``modelDescription.xml``, an unreadable model
+        description, or not the co-simulation FMU of model identifier ``CarbodyVertical``.
+    """
+    import zipfile
+
+    import fmpy
+
+    from .fmu import MODEL_IDENTIFIER
+
     path = Path(fmu_path)
     if not path.is_file():
         raise FileNotFoundError(f"fmu_path = {str(path)!r}: no such FMU file")
-    return path
+    what = f"fmu_path = {str(path)!r}: not a {MODEL_IDENTIFIER} FMU"
+    try:
+        with zipfile.ZipFile(path) as zf:
+            if "modelDescription.xml" not in zf.namelist():
+                raise ValueError(f"{what}: the archive has no modelDescription.xml")
+    except zipfile.BadZipFile:
+        raise ValueError(f"{what}: not a zip archive (an FMU is a zip file)") from None
+    try:
+        md = fmpy.read_model_description(str(path))
+    except Exception as exc:  # lxml, fmpy validation and plain exceptions: all mean unreadable
+        raise ValueError(f"{what}: unreadable modelDescription.xml ({exc})") from None
+    found = md.coSimulation.modelIdentifier if md.coSimulation is not None else None
+    if found != MODEL_IDENTIFIER:
+        got = "no co-simulation interface" if found is None else f"model identifier {found!r}"
+        raise ValueError(f"{what}: it has {got}")
+    return md
+
+
+def _resolve_fmu(fmu_path: str | Path | None) -> tuple[Path, Any]:
+    if fmu_path is None:
+        from .fmu import ensure_fmu
+
+        fmu_path = ensure_fmu()
+    return Path(fmu_path), check_fmu(fmu_path)
 
 
 def _value_references(model_description: Any) -> tuple[dict[str, int], dict[str, Any]]:
@@ -429,7 +510,7 @@ def simulate(
     outputs: Sequence[str] = DEFAULT_OUTPUTS,
     *,
     sensors: Sequence[float] | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     max_frequency_hz: float = DEFAULT_MAX_FREQUENCY_HZ,
 ) -> SimulationResult:
     """Run the vehicle FMU over a track and record its outputs.
@@ -460,14 +541,21 @@ def simulate(
         FMU outputs to record (the controller's ``required_outputs`` are added).
     sensors : sequence of 3 floats, optional
         sensor.x[1..3] [m from the leading end], within [0, L]; (0, L/2, L) if None.
-    progress : bool
-        Show a progress bar (tqdm, on stderr).
+    progress : bool or None
+        Show a progress bar (tqdm, on stderr): True always, False never, None (default) only
+        when stderr is a terminal, so that logs get no ``\\r`` frames.
     max_frequency_hz : float
         Highest track frequency synthesised at V [Hz].
 
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C (SIGINT) during the run, within one progress chunk of steps; never the
+        FMU's own error status that a Ctrl-C landing inside its Python code would cause.
     """
     import fmpy
     from fmpy.fmi2 import FMU2Slave
@@ -476,8 +564,7 @@ def simulate(
     params = VehicleParameters() if params is None else params
     if not isinstance(params, VehicleParameters):
         raise TypeError(f"params must be a VehicleParameters, got {type(params).__name__}")
-    check_speed_kmh(speed_kmh)
-    n_steps = _check_duration(duration_s, step_s)
+    n_steps = check_run(params, speed_kmh, duration_s, step_s, track)
     if controller is not None and not callable(controller):
         raise ValueError(f"controller = {controller!r}: must be callable (t, outputs) -> (F1, F2)")
     real_params, int_params = fmu_parameter_values(params)
@@ -498,8 +585,7 @@ def simulate(
         track, params, speed_kmh, t, seed, step_s, max_frequency_hz
     )
 
-    path = _resolve_fmu(fmu_path)
-    md = fmpy.read_model_description(str(path))
+    path, md = _resolve_fmu(fmu_path)
     vrs, variables = _value_references(md)
     available_outputs = [n for n, v in variables.items() if v.causality == "output"]
     for name in names:
@@ -579,6 +665,42 @@ def min_comfort_duration(params: VehicleParameters | None = None) -> float:
     )
 
 
+class _DeferredInterrupt:
+    """Ctrl-C (SIGINT) deferred to the host's own code while the FMU steps.
+
+    With Python's default handler, KeyboardInterrupt is raised wherever the main thread runs
+    next, most often inside the FMU's Python slave: pythonfmu then reports fmi2Fatal and the
+    run would end with a misleading FMU error. Inside this context the first SIGINT only sets
+    :attr:`requested`, which the loop checks once per chunk of steps; a second SIGINT raises
+    at once. The previous handler is restored on exit. Nothing is installed outside the main
+    thread or when the program has its own SIGINT handler.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> _DeferredInterrupt:
+        if (
+            threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        ):
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+        if self.requested and exc[0] is None:  # a Ctrl-C during the last chunk
+            raise KeyboardInterrupt
+
+
 def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -> None:
     """Step the FMU: set [z_k, dz_k, F_k], do the step from t_k, read the outputs at t_{k+1}.
 
@@ -595,17 +717,24 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm) -
 
     def check(status: int, what: str, k: int) -> None:
         if status > 1:
+            if interrupt.requested:  # the FMU's Python code was hit by a (second) Ctrl-C
+                raise KeyboardInterrupt
             label = _FMI2_STATUS[status] if status < len(_FMI2_STATUS) else str(status)
             raise RuntimeError(f"{what} returned fmi2{label} at t = {t[k]:.6g} s (step {k})")
 
+    interrupt = _DeferredInterrupt()  # active in the stepping loop only
     check(get_real(comp, p_out, n_out, y0), "fmi2GetReal", 0)
     if controller is None:
         check(set_real(comp, p_in, 10, u0), "fmi2SetReal", 0)  # forces: zero throughout
     n_set = 10 if controller is not None else 8
     view = _OutputView(Y, {name: i for i, name in enumerate(names)})
     n = t.size - 1
-    with tqdm(total=n, disable=not progress, unit="step", unit_scale=True, leave=False) as bar:
+    disable = None if progress is None else not progress  # None: tqdm's "not a terminal"
+    bar = tqdm(total=n, disable=disable, unit="step", unit_scale=True, leave=False)
+    with interrupt, bar:
         for start in range(0, n, _CHUNK):
+            if interrupt.requested:
+                raise KeyboardInterrupt
             stop = min(start + _CHUNK, n)
             for k in range(start, stop):
                 if controller is not None:

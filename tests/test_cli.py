@@ -1,5 +1,9 @@
-from fmu_carbody import VehicleParameters
-from fmu_carbody.cli import main
+import zipfile
+
+import pytest
+
+from fmu_carbody import VehicleParameters, cli
+from fmu_carbody.cli import build_main, main
 
 
 def test_modes_default(capsys):
@@ -21,3 +25,44 @@ def test_modes_bad_file(tmp_path, capsys):
     path.write_text("carbody_mass = -1\n")
     assert main(["modes", "--params", str(path)]) == 2
     assert "carbody_mass = -1.0: must be positive" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "exc, code, message",
+    [
+        (KeyboardInterrupt(), 130, "fmu-carbody modes: interrupted"),
+        (
+            RuntimeError("fmi2DoStep returned fmi2Error at t = 1 s (step 1000)"),
+            2,
+            "fmu-carbody modes: error: fmi2DoStep returned fmi2Error at t = 1 s (step 1000)",
+        ),
+        (zipfile.BadZipFile("File is not a zip file"), 2, "fmu-carbody modes: error: File is not"),
+    ],
+)
+def test_interruptions_and_errors_are_one_line_not_a_traceback(
+    monkeypatch, capsys, exc, code, message
+):
+    def failing(params):
+        raise exc
+
+    monkeypatch.setattr(cli, "VerticalVehicle", failing)
+    assert main(["modes"]) == code
+    err = capsys.readouterr().err
+    assert err.startswith(message) and err.count("\n") == 1
+
+
+def test_negative_numbers_reach_their_check(capsys):
+    # argparse alone would take "-1e2" for an option ("expected one argument").
+    assert main(["ride", "--speed", "-1e2"]) == 2
+    assert "error: speed_kmh = -100.0: must be positive" in capsys.readouterr().err
+
+
+def test_build_script_has_its_own_name(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        build_main(["--help"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.startswith("usage: build_fmu.py [-h] [--out DIR]")
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    assert build_main(["--out", str(afile)]) == 2
+    assert capsys.readouterr().err.startswith(f"build_fmu.py: error: out_dir = {str(afile)!r}")

@@ -1,7 +1,9 @@
 """``fmu-carbody simulate`` and ``fmu-carbody demo`` end to end (FMU runs in child processes)."""
 
 import json
+import os
 import re
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -37,12 +39,13 @@ def test_simulate_end_to_end(fmu, tmp_path):
     proc = run_cli(
         [
             *("simulate", "--speed", "160", "--duration", "20", "--seed", "4", "--fmu", fmu),
-            *("--out", str(out)),
+            *("--out", str(out), "--progress"),
         ],
         cwd=tmp_path,
     )
     data = _check_completed(proc, out)
-    assert "/20.0k [" in proc.stderr and "step/s" in proc.stderr  # the progress bar (tqdm)
+    # The progress bar (tqdm), forced: stderr is a pipe here.
+    assert "/20.0k [" in proc.stderr and "step/s" in proc.stderr
     assert (data["speed_kmh"], data["duration_s"], data["seed"]) == (160.0, 20.0, 4)
     for label in LABELS:
         assert label in proc.stdout
@@ -70,11 +73,11 @@ def test_simulate_with_profile_params_and_skyhook(fmu, tmp_path):
         [
             *("simulate", "--duration", "15", "--profile", str(profile), "--params", str(params)),
             *("--controller", "skyhook", "--gain", "50e3", "--fmu", fmu, "--out", str(out)),
-            "--no-progress",
         ],
         cwd=tmp_path,
     )
     data = _check_completed(proc, out)
+    assert "\r" not in proc.stderr  # stderr is no terminal: no progress frames in the log
     assert data["track"] == str(profile) and data["seed"] is None
     assert data["parameters"]["primary_damping"] == 60e3
     assert data["controller"].startswith("Skyhook(gain=50000.0")
@@ -161,3 +164,110 @@ def test_example_skyhook_lowers_wz_and_saves_its_figure(tmp_path):
     centre = re.search(r"^centre\s+([\d.]+)\s+([\d.]+)", proc.stdout, re.M)
     assert float(centre.group(2)) < float(centre.group(1))
     assert (tmp_path / "sky" / "skyhook.png").read_bytes()[:4] == b"\x89PNG"
+
+
+# ---------------------------------------------------------------------- input checked first
+@pytest.fixture
+def no_fmu_preparation(monkeypatch):
+    """Fail the test if the FMU is prepared: every input error must come before that."""
+
+    def prepared():
+        pytest.fail("ensure_fmu() was called before the input was checked")
+
+    monkeypatch.setattr("fmu_carbody.fmu.ensure_fmu", prepared)
+
+
+def _error(capsys):
+    captured = capsys.readouterr()
+    assert "Preparing the vehicle FMU" not in captured.out and "FMU:" not in captured.out
+    return captured.err
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (["--speed", "inf"], "speed_kmh = inf: must be positive and finite (km/h)"),
+        (["--speed", "-2e2"], "speed_kmh = -200.0: must be positive and finite (km/h)"),
+        (["--step", "-1e-3"], "step_s = -0.001: must be a positive finite time in s"),
+        (["--step", "0"], "step_s = 0.0: must be a positive finite time in s"),
+        (["--duration", "nan"], "duration_s = nan: must be a positive finite time in s"),
+        (["--duration", "20", "--step", "3e-3"], "duration_s = 20.0: must be a whole number"),
+        (["--duration", "5"], "--duration 5: must be at least 12.4 s"),
+        (["--gain", "50e3"], "--gain 50000: sets the skyhook controller; give it with "),
+        (["--force-limit", "5e3"], "--force-limit 5000: sets the skyhook controller; give"),
+    ],
+)
+def test_bad_input_fails_before_the_fmu_is_prepared(
+    options, message, tmp_path, capsys, no_fmu_preparation
+):
+    out = tmp_path / "o"
+    assert main(["simulate", *options, "--out", str(out)]) == 2
+    assert f"fmu-carbody simulate: error: {message}" in _error(capsys)
+    assert not out.exists()
+
+
+def test_bad_profile_fails_before_the_fmu_is_prepared(tmp_path, capsys, no_fmu_preparation):
+    from fmu_carbody.host import run_profile
+    from fmu_carbody.track import read_profile, write_profile
+
+    header_only = tmp_path / "header.csv"
+    header_only.write_text("distance_m,irregularity_m\n")
+    assert main(["simulate", "--profile", str(header_only), "--out", str(tmp_path / "o")]) == 2
+    assert f"error: {header_only}: no data rows after the header (line 1)" in _error(capsys)
+    # 14 s of track at 200 km/h do not carry a 20 s run.
+    short = write_profile(run_profile(None, 200.0, 14.0), tmp_path / "short.csv")
+    args = ["simulate", "--profile", str(short), "--duration", "20", "--out", str(tmp_path / "o")]
+    assert main(args) == 2
+    last = read_profile(short).last_line
+    assert f"error: {short}, line {last}: profile shorter than the run" in _error(capsys)
+    assert not (tmp_path / "o").exists()
+
+
+def test_unusable_output_folder_fails_before_the_run(fmu, tmp_path, capsys, no_fmu_preparation):
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for command in (["simulate", "--fmu", fmu], ["demo"]):
+        assert main([*command, "--out", str(afile)]) == 2
+        err = _error(capsys)
+        assert f"error: output folder {str(afile)!r}: exists and is not a directory" in err
+    assert afile.read_text() == "keep"
+    if os.path.isdir("/proc/self"):
+        assert main(["simulate", "--fmu", fmu, "--out", "/proc/x"]) == 2
+        assert "error: output folder '/proc/x': cannot be created or written" in _error(capsys)
+
+
+def _other_model(fmu, path):
+    # The real FMU with another model identifier in its model description.
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(path, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'modelIdentifier="CarbodyVertical"', b'modelIdentifier="X"')
+            dst.writestr(item, data)
+    return path
+
+
+def test_fmu_option_must_name_a_carbody_fmu(fmu, tmp_path, capsys, no_fmu_preparation):
+    from fmu_carbody import VehicleParameters
+
+    toml = tmp_path / "soft.toml"
+    VehicleParameters().to_toml(toml)
+    fake = tmp_path / "fake.fmu"
+    with zipfile.ZipFile(fake, "w") as zf:
+        zf.writestr("readme.txt", "not an FMU")
+    cases = {
+        toml: "not a zip archive (an FMU is a zip file)",
+        fake: "the archive has no modelDescription.xml",
+        _other_model(fmu, tmp_path / "other.fmu"): "it has model identifier 'X'",
+    }
+    for path, problem in cases.items():
+        assert main(["simulate", "--fmu", str(path), "--out", str(tmp_path / "o")]) == 2
+        err = _error(capsys)
+        assert err == (
+            f"fmu-carbody simulate: error: fmu_path = {str(path)!r}: not a CarbodyVertical "
+            f"FMU: {problem}\n"
+        )
+    missing = tmp_path / "missing.fmu"
+    assert main(["simulate", "--fmu", str(missing), "--out", str(tmp_path / "o")]) == 2
+    assert f"fmu_path = {str(missing)!r}: no such FMU file" in _error(capsys)
+    assert not (tmp_path / "o").exists()
