@@ -103,8 +103,20 @@ def test_c_host_matches_fmpy(fmu_path, fmpy_run, tmp_path):
     )
 
 
+def _libcosim_missing(version_info=sys.version_info) -> str:
+    # pyproject.toml installs it only where its wheels exist (python_version >= '3.11').
+    if version_info < (3, 11):
+        return "libcosimpy >= 0.0.5 is built for Python 3.11+ only"
+    return "libcosimpy is in the 'test' extra"
+
+
+def test_libcosim_skip_reason_says_why():
+    assert _libcosim_missing((3, 10, 14)) == "libcosimpy >= 0.0.5 is built for Python 3.11+ only"
+    assert _libcosim_missing((3, 12, 1)) == "libcosimpy is in the 'test' extra"
+
+
 def test_libcosim_matches_fmpy(fmu_path, fmpy_run):
-    pytest.importorskip("libcosimpy", reason="libcosimpy is in the 'test' extra")
+    pytest.importorskip("libcosimpy", reason=_libcosim_missing())
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
