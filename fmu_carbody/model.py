@@ -344,20 +344,35 @@ class VerticalVehicle:
         """Damped vibration modes, sorted by frequency, each named by its dominant motion.
 
         The name comes from the share of kinetic energy ½ m_i |v_i|² of each coordinate in
-        the mode's eigenvector. Overdamped real poles are reported with frequency 0.
+        the mode's eigenvector. Bogie modes say which bogie moves (", bogie 1") or how the two
+        move together (", in phase" / ", anti-phase"); when the two modes of a bogie group
+        coincide (equal bogies whose motions do not couple, e.g. bogie pitch), any combination
+        is a mode shape, so they are labelled ", bogie 1" and ", bogie 2" in order. Overdamped
+        real poles are reported with frequency 0.
         """
         eigval, eigvec = np.linalg.eig(self.A)
         N = self.n_dof
         masses = np.diag(self.M)
-        result: list[Mode] = []
-        used = np.zeros(eigval.size, dtype=bool)
-        for k in np.argsort(np.abs(eigval)):
+        found = []  # (eigenvalue, group name, kinetic energies, displacement shape)
+        for k in range(eigval.size):
             lam = eigval[k]
-            if used[k] or lam.imag < 0:
+            if lam.imag < 0:
                 continue
-            used[k] = True
             energy = masses * np.abs(eigvec[:N, k]) ** 2
-            name = self._mode_name(energy, eigvec[:N, k])
+            found.append((lam, self._mode_group(energy), energy, eigvec[:N, k]))
+        names = [group for _, group, _, _ in found]
+        for group in ("bogie bounce", "bogie pitch"):
+            members = [i for i, f in enumerate(found) if f[1] == group]
+            lams = [found[i][0] for i in members]
+            if len(members) == 2 and abs(lams[0] - lams[1]) <= 1e-6 * abs(lams[0]):
+                first = max(members, key=lambda i: self._bogie_share(group, found[i][2]))
+                for i in members:
+                    names[i] = f"{group}, bogie {1 if i == first else 2}"
+            else:
+                for i in members:
+                    names[i] = group + self._bogie_suffix(group, found[i][2], found[i][3])
+        result: list[Mode] = []
+        for (lam, _, _, _), name in zip(found, names, strict=True):
             mag = abs(lam)
             if abs(lam.imag) <= 1e-9 * max(mag, 1.0):
                 name += " (overdamped)"
@@ -369,10 +384,13 @@ class VerticalVehicle:
                     undamped_frequency_hz=float(mag / (2 * np.pi)),
                 )
             )
-        result.sort(key=lambda m: (m.frequency_hz, m.undamped_frequency_hz))
+        # Rounded keys, then the name: coincident modes come out in the same order every run.
+        result.sort(
+            key=lambda m: (round(m.frequency_hz, 9), round(m.undamped_frequency_hz, 9), m.name)
+        )
         return result
 
-    def _mode_name(self, energy: NDArray[np.float64], shape: NDArray[np.complex128]) -> str:
+    def _mode_group(self, energy: NDArray[np.float64]) -> str:
         n = self.n_modes
         i1, i2 = self._bogie_index
         groups = {
@@ -382,19 +400,27 @@ class VerticalVehicle:
             "bogie bounce": energy[i1] + energy[i2],
             "bogie pitch": energy[i1 + 1] + energy[i2 + 1],
         }
-        name = max(groups, key=groups.__getitem__)
-        if name.startswith("bogie"):
-            off = 0 if name == "bogie bounce" else 1
-            e1, e2 = energy[i1 + off], energy[i2 + off]
-            share = e1 / (e1 + e2)
-            if share > 0.9:
-                name += ", bogie 1"
-            elif share < 0.1:
-                name += ", bogie 2"
-            else:
-                same = (shape[i1 + off] * np.conj(shape[i2 + off])).real > 0
-                name += ", in phase" if same else ", anti-phase"
-        return name
+        return max(groups, key=groups.__getitem__)
+
+    def _bogie_share(self, group: str, energy: NDArray[np.float64]) -> float:
+        """Share of bogie 1 in the kinetic energy of the bounce or pitch coordinates."""
+        off = 0 if group == "bogie bounce" else 1
+        i1, i2 = self._bogie_index
+        e1, e2 = energy[i1 + off], energy[i2 + off]
+        return float(e1 / (e1 + e2))
+
+    def _bogie_suffix(
+        self, group: str, energy: NDArray[np.float64], shape: NDArray[np.complex128]
+    ) -> str:
+        share = self._bogie_share(group, energy)
+        if share > 0.9:
+            return ", bogie 1"
+        if share < 0.1:
+            return ", bogie 2"
+        off = 0 if group == "bogie bounce" else 1
+        i1, i2 = self._bogie_index
+        same = (shape[i1 + off] * np.conj(shape[i2 + off])).real > 0
+        return ", in phase" if same else ", anti-phase"
 
     def summary(self) -> str:
         """Human-readable model summary: geometry, sizes and the modal table."""

@@ -191,3 +191,112 @@ def test_random_vehicles_are_stable(params):
     v = VerticalVehicle(params)
     eig = np.linalg.eigvals(v.A)
     assert eig.real.max() < 0
+
+
+def _hand_written_matrices(p, n_modes):
+    """M, C, K, D_w, D_dw written out term by term from the free-body diagrams (DESIGN.md
+    §2.1–2.3), independent of the connection assembly: secondary springs act between the
+    carbody at l1 = L/2 − l_b (displacement z_b + l_b θ_b + Σ Y_i(l1) q_i) and bogie 1, and
+    at l2 = L/2 + l_b (z_b − l_b θ_b + Σ Y_i(l2) q_i) and bogie 2; the leading and trailing
+    wheelsets of a bogie act at z_t ± l_w θ_t."""
+    from fmu_carbody.beam import mode_shapes
+
+    n = n_modes
+    N = 6 + n
+    ks, cs, kp, cp, lb, lw = (
+        p.secondary_stiffness,
+        p.secondary_damping,
+        p.primary_stiffness,
+        p.primary_damping,
+        p.bogie_half_spacing,
+        p.half_wheelbase,
+    )
+    Y1, Y2 = mode_shapes(list(p.bogie_positions), p.carbody_length, n).T if n else ([], [])
+    zb, tb, q = 0, 1, list(range(2, 2 + n))
+    zt1, tt1, zt2, tt2 = 2 + n, 3 + n, 4 + n, 5 + n
+
+    def stiffness(k_s, k_p, modal):
+        K = np.zeros((N, N))
+
+        def put(i, j, value):  # symmetric entry
+            K[i, j] = K[j, i] = value
+
+        put(zb, zb, 2 * k_s)
+        put(tb, tb, 2 * k_s * lb**2)
+        put(zb, zt1, -k_s)
+        put(zb, zt2, -k_s)
+        put(tb, zt1, -k_s * lb)
+        put(tb, zt2, k_s * lb)
+        for i, qi in enumerate(q):
+            put(qi, qi, modal[i] + k_s * (Y1[i] ** 2 + Y2[i] ** 2))
+            put(qi, zb, k_s * (Y1[i] + Y2[i]))
+            put(qi, tb, k_s * lb * (Y1[i] - Y2[i]))
+            put(qi, zt1, -k_s * Y1[i])
+            put(qi, zt2, -k_s * Y2[i])
+            for m, qm in enumerate(q[:i]):
+                put(qi, qm, k_s * (Y1[i] * Y1[m] + Y2[i] * Y2[m]))
+        put(zt1, zt1, k_s + 2 * k_p)
+        put(zt2, zt2, k_s + 2 * k_p)
+        put(tt1, tt1, 2 * k_p * lw**2)
+        put(tt2, tt2, 2 * k_p * lw**2)
+        return K
+
+    omega = 2 * np.pi * np.array(p.bending_frequencies)
+    xi = np.array(p.bending_damping_ratios)
+    K = stiffness(ks, kp, p.carbody_mass * omega**2)
+    C = stiffness(cs, cp, 2 * p.carbody_mass * xi * omega)
+    M = np.diag(
+        [p.carbody_mass, p.carbody_pitch_inertia]
+        + [p.carbody_mass] * n
+        + [p.bogie_mass, p.bogie_pitch_inertia] * 2
+    )
+    arm = np.zeros((N, 4))  # unit primary force of wheelset j on the bogie coordinates
+    arm[zt1, [0, 1]] = 1.0
+    arm[tt1, [0, 1]] = [lw, -lw]
+    arm[zt2, [2, 3]] = 1.0
+    arm[tt2, [2, 3]] = [lw, -lw]
+    return M, C, K, kp * arm, cp * arm
+
+
+@pytest.mark.parametrize("n", [0, 1, 2])
+def test_matrices_equal_the_hand_written_equations(n):
+    p = DEFAULT.replace(
+        bending_frequencies=(10.0, 27.57)[:n], bending_damping_ratios=(0.02, 0.03)[:n]
+    )
+    v = VerticalVehicle(p)
+    refs = _hand_written_matrices(p, n)
+    for name, ref in zip(("M", "C", "K", "D_w", "D_dw"), refs, strict=True):
+        got = getattr(v, name)
+        np.testing.assert_allclose(
+            got, ref, rtol=1e-12, atol=1e-9 * np.abs(ref).max(), err_msg=name
+        )
+
+
+def test_rigid_track_velocity_moves_the_vehicle_without_damper_forces(vehicle):
+    # Rate form of the statics tests: a vehicle moving as a rigid body with the track
+    # (lift rate, then a pitch rate linear in x) strains no damper, so C ẏ = D_dw ż_w.
+    p = vehicle.params
+    n = vehicle.n_modes
+    lift = np.zeros(vehicle.n_dof)
+    lift[[0, 2 + n, 4 + n]] = 1.0
+    np.testing.assert_allclose(vehicle.C @ lift, vehicle.D_dw @ np.ones(4), atol=1e-9)
+    beta = 1.0  # rad/s: ż(x) = β (L/2 − x)
+    pitch = np.zeros(vehicle.n_dof)
+    pitch[1] = beta
+    for j, xj in enumerate(p.bogie_positions):
+        pitch[2 + n + 2 * j] = beta * (p.carbody_length / 2 - xj)
+        pitch[3 + n + 2 * j] = beta
+    dz = beta * (p.carbody_length / 2 - np.array(p.wheelset_positions))
+    np.testing.assert_allclose(vehicle.C @ pitch, vehicle.D_dw @ dz, atol=1e-9)
+    # And the damper forces of a track velocity are exactly c_p per axle on the bogie.
+    assert vehicle.D_dw.sum() == pytest.approx(4 * p.primary_damping)
+
+
+def test_mode_names_are_stable_and_unique():
+    for f1 in (6.0, 10.0):
+        v = VerticalVehicle(DEFAULT.replace(bending_frequencies=(f1, 27.57)))
+        runs = [[m.name for m in v.modes()] for _ in range(3)]
+        assert runs[0] == runs[1] == runs[2]
+        assert len(set(runs[0])) == len(runs[0]), runs[0]
+        assert {"bogie pitch, bogie 1", "bogie pitch, bogie 2"} <= set(runs[0])
+        assert {"bogie bounce, in phase", "bogie bounce, anti-phase"} <= set(runs[0])

@@ -80,6 +80,15 @@ def test_cross_check_values_of_design():
     assert sperling(RIGID, 200.0, [12.25])[0] == pytest.approx(1.957, rel=5e-3)
 
 
+def test_cross_check_values_to_their_printed_digits():
+    # The same values to the rounding of their three printed decimals (±0.0005), plus 1e-4
+    # of margin (the quadrature is good to 1e-9). A 10 % error in the primary-damper track
+    # input moves W_z by about 0.004, so this pins the physics, not only the method.
+    wz = sperling(None, 200.0, POSITIONS)
+    np.testing.assert_allclose(wz, [2.455, 2.237, 2.001, 2.468, 2.657], rtol=0, atol=6e-4)
+    assert sperling(RIGID, 200.0, [12.25])[0] == pytest.approx(1.957, abs=6e-4)
+
+
 @pytest.mark.parametrize(("params", "speed"), ISSUE_CASES, ids=ISSUE_IDS)
 def test_frequency_method_matches_dense_reference(params, speed):
     # The Gauss panel quadrature against 200 001-point Simpson: far inside 0.1 %.
