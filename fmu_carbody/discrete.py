@@ -56,7 +56,14 @@ from numpy.typing import ArrayLike, NDArray
 from .model import N_ACTUATORS, N_WHEELSETS, VerticalVehicle
 from .parameters import VehicleParameters
 
-__all__ = ["DiscreteVehicle", "StepMaps", "check_step_size", "discretize"]
+__all__ = [
+    "MAX_CACHED_STEP_SIZES",
+    "DiscreteVehicle",
+    "StepMaps",
+    "check_step_size",
+    "discretize",
+    "remember",
+]
 
 
 def check_step_size(h: float) -> float:
@@ -167,6 +174,18 @@ def discretize(A: ArrayLike, B: ArrayLike, h: float, n_track: int = N_WHEELSETS)
     )
 
 
+#: Step sizes whose maps are kept per model (variable-step masters usually alternate a few);
+#: beyond that the oldest is dropped, so an adaptive master cannot grow memory without bound.
+MAX_CACHED_STEP_SIZES = 64
+
+
+def remember(cache: dict, key: float, value: object) -> None:
+    """Store ``cache[key] = value``, dropping the oldest entry beyond MAX_CACHED_STEP_SIZES."""
+    if len(cache) >= MAX_CACHED_STEP_SIZES:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+
+
 class DiscreteVehicle:
     """Exact-step discrete model of a :class:`VerticalVehicle` with output maps.
 
@@ -246,7 +265,7 @@ class DiscreteVehicle:
         maps = self._maps.get(h)
         if maps is None:
             maps = discretize(self.A, self.B, h)
-            self._maps[h] = maps
+            remember(self._maps, h, maps)
         return maps
 
     def input_ramp_end(self, h: float) -> NDArray[np.float64]:
@@ -274,7 +293,7 @@ class DiscreteVehicle:
                     [self.C @ m.Phi, self.C @ Gamma + self.D @ self.input_ramp_end(h)],
                 ]
             )
-            self._combined[h] = G
+            remember(self._combined, h, G)
         return G
 
     # ------------------------------------------------------------------ evaluation

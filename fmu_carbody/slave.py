@@ -39,7 +39,7 @@ from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 from pythonfmu.enums import Fmi2Initial, Fmi2Status  # noqa: E402
 from pythonfmu.variables import Boolean, Integer, Real  # noqa: E402
 
-from .discrete import DiscreteVehicle  # noqa: E402
+from .discrete import DiscreteVehicle, remember  # noqa: E402
 from .interface import (  # noqa: E402
     INPUTS,
     MAX_MODES,
@@ -317,7 +317,7 @@ class CarbodyVerticalSlave(Fmi2Slave):
                     )
                     return False
                 G = self._cur.step_matrix(self._discrete.combined(step_size))
-                self._G[step_size] = G
+                remember(self._G, step_size, G)
             # Double buffering: [x_k; u_k] of one buffer → [x_{k+1}; 0; y_{k+1}] of the other,
             # then swap, so the hot path copies nothing but the inputs and the outputs.
             cur, nxt = self._cur, self._nxt

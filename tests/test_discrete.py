@@ -114,3 +114,17 @@ def test_bad_step_size_is_refused_with_its_value(vehicle, h):
 def test_bad_output_map_shape_names_the_output(vehicle):
     with pytest.raises(ValueError, match="'broken'"):
         DiscreteVehicle(vehicle, outputs={"broken": (np.zeros((1, 3)), np.zeros((1, 10)))})
+
+
+def test_step_size_cache_is_bounded():
+    from fmu_carbody.discrete import MAX_CACHED_STEP_SIZES
+
+    dv = DiscreteVehicle(VehicleParameters())
+    sizes = [1e-3 * (1 + k / 1000) for k in range(MAX_CACHED_STEP_SIZES + 5)]
+    for h in sizes:
+        dv.combined(h)
+    assert len(dv._maps) == len(dv._combined) == MAX_CACHED_STEP_SIZES
+    assert sizes[0] not in dv._combined and sizes[-1] in dv._combined
+    # An evicted size is recomputed identically.
+    again = dv.combined(sizes[0])
+    np.testing.assert_array_equal(again, DiscreteVehicle(VehicleParameters()).combined(sizes[0]))
