@@ -6,10 +6,16 @@ Two families of methods, which must not be confused:
   the frequency/covariance methods of :mod:`fmu_carbody.ride`): W_z = 4.42 a_w^0.3 with a_w the
   RMS of the B(f)-weighted acceleration (DESIGN.md §4.2). A quadratic norm.
 * **Band method** (:func:`sperling_band`, GB 5599 style): W_z = (Σ W_zi^10)^(1/10) over the
-  spectral lines of a sampled record (DESIGN.md §4.3). A cubic norm (W_zi ∝ A_i^0.3).
+  spectral lines of one fixed-length segment of a sampled record (DESIGN.md §4.3), averaged
+  over the segments. A cubic norm of line amplitudes (W_zi^10 ∝ A_i³).
 
 They agree for a single sinusoid between 1 and 10 Hz (within about 10 %) but not for broadband
 signals, so a reported index must say which method produced it.
+
+Why the band method works on fixed segments: for a broadband record of length T the line
+amplitudes scale as A_i ∝ √(S Δf) = √(S/T) while the number of lines grows as T, so the
+whole-record cubic sum Σ A_i³ ∝ T^(−1/2) and W_z ∝ T^(−0.05): a band index of the whole record
+would fall by 7 % for every fourfold longer run. The RMS methods have no such dependence.
 """
 
 from __future__ import annotations
@@ -23,10 +29,13 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "BAND_F_MAX",
     "BAND_F_MIN",
+    "BAND_SEGMENT_S",
     "MIN_DURATION",
+    "band_segment_count",
     "perception_filter",
     "rating",
     "sperling_band",
+    "sperling_band_segments",
     "sperling_filter",
     "sperling_from_rms",
     "sperling_weighting",
@@ -47,10 +56,15 @@ _E = 1.563 / _TWO_PI
 BAND_F_MIN = 0.5
 #: Upper frequency limit of the GB 5599 band method [Hz] (the standard's 0.5–40 Hz range).
 BAND_F_MAX = 40.0
-#: Shortest record accepted [s]: the band method needs a line spacing 1/T ≤ 0.5 Hz, and the
-#: filter method needs the start-up transient of G_s (slowest pole 0.724 Hz, time constant
-#: 0.22 s) to be a small part of the record.
+#: Shortest record of the filter method and shortest band segment accepted [s]: a band segment
+#: needs a line spacing 1/T_s ≤ 0.5 Hz (the band's lower limit), and the filter method needs
+#: the start-up transient of G_s (slowest pole 0.724 Hz, time constant 0.22 s) to be a small
+#: part of the record.
 MIN_DURATION = 2.0
+#: Default segment length T_s of the band method [s]: 0.2 Hz line spacing, the 5 s evaluation
+#: block of common ride-test practice (per-segment Sperling evaluation as in GB 5599 field tests;
+#: also the 5 s block of EN 12299). Records are cut into whole segments of this length.
+BAND_SEGMENT_S = 5.0
 
 
 def sperling_weighting(freq_hz: ArrayLike) -> NDArray[np.float64]:
@@ -189,41 +203,109 @@ def _band_correction(f: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(f < 5.9, 0.325 * f**2, np.where(f < 20.0, 400.0 / f**2, 1.0))
 
 
-def sperling_band(acc: ArrayLike, dt: float) -> float:
-    """Sperling index by the GB 5599 band method (DESIGN.md §4.3).
+def _check_segment(segment_s: float, dt: float) -> int:
+    seg = float(segment_s)
+    if not (math.isfinite(seg) and seg >= MIN_DURATION):
+        raise ValueError(
+            f"segment_s = {segment_s!r}: band segments must be finite and at least "
+            f"{MIN_DURATION:g} s long (line spacing ≤ {BAND_F_MIN:g} Hz)"
+        )
+    return max(round(seg / dt), 1)
 
-    W_z = (Σ_i W_zi^10)^(1/10), W_zi = 0.896 (A_i³ F(f_i) / f_i)^0.1, over the FFT lines f_i
-    in [0.5, 40] Hz, with A_i the peak amplitude of line i in cm/s² (one-sided amplitude
-    spectrum 2|X_i|/N of the mean-removed record, rectangular window) and F(f) = 0.325 f²
-    (0.5–5.9 Hz), 400/f² (5.9–20 Hz), 1 (> 20 Hz).
 
-    This is a **cubic** norm of line amplitudes, not the quadratic RMS of
+def band_segment_count(n_samples: int, dt: float, segment_s: float = BAND_SEGMENT_S) -> int:
+    """Number of whole band segments of ``segment_s`` [s] in ``n_samples`` samples of ``dt`` [s].
+
+    0 means the record cannot be rated by the band method (:func:`sperling_band` rejects it).
+    """
+    dt = float(dt)
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt = {dt!r}: sample interval must be positive and finite (s)")
+    return int(n_samples) // _check_segment(segment_s, dt)
+
+
+def sperling_band_segments(
+    acc: ArrayLike, dt: float, segment_s: float = BAND_SEGMENT_S
+) -> NDArray[np.float64]:
+    """GB 5599 band-method Sperling index W_z of every whole segment of a record (§4.3).
+
+    The record is cut into consecutive, non-overlapping segments of m = round(T_s/dt) samples
+    (a remainder shorter than one segment is not used). For each segment,
+    W_z = (Σ_i W_zi^10)^(1/10), W_zi = 0.896 (A_i³ F(f_i) / f_i)^0.1, over the FFT lines
+    f_i = i/(m dt) in [0.5, 40] Hz, with A_i the peak amplitude of line i in cm/s² (one-sided
+    amplitude spectrum 2|X_i|/m of the mean-removed segment, rectangular window) and
+    F(f) = 0.325 f² (0.5–5.9 Hz), 400/f² (5.9–20 Hz), 1 (> 20 Hz).
+
+    This is a **cubic** norm of line amplitudes (W_z^10 ∝ Σ A_i³), not the quadratic RMS of
     :func:`sperling_filter`; for broadband signals the two differ and must be labelled.
+    Because the line amplitudes of a broadband signal shrink as 1/√T_s, the value depends on
+    the segment length (∝ T_s^(−0.05)): compare band indices only at the same T_s.
 
     Parameters
     ----------
     acc : array_like
         Acceleration samples [m/s²].
     dt : float
-        Sample interval [s]; the record must last at least :data:`MIN_DURATION` = 2 s so that
-        the line spacing is ≤ 0.5 Hz.
+        Sample interval [s].
+    segment_s : float
+        Segment length T_s [s], at least :data:`MIN_DURATION` = 2 s (line spacing ≤ 0.5 Hz);
+        :data:`BAND_SEGMENT_S` = 5 s (0.2 Hz lines) by default.
+
+    Returns
+    -------
+    ndarray
+        W_z [-] of each segment, in record order (0 for a segment without lines in the band).
+
+    Raises
+    ------
+    ValueError
+        For a record shorter than one segment, or a bad ``dt``, ``segment_s`` or sample.
+    """
+    a, dt = _check_record(acc, dt)
+    m = _check_segment(segment_s, dt)
+    k = a.size // m
+    if k == 0:
+        raise ValueError(
+            f"acc: record of {a.size} samples x dt = {dt:g} s = {a.size * dt:g} s is shorter "
+            f"than one band segment of segment_s = {float(segment_s):g} s ({m} samples)"
+        )
+    seg = a[: k * m].reshape(k, m)
+    # Peak amplitude of each line [cm/s²], one row per segment.
+    amp = 2.0 * np.abs(np.fft.rfft(seg - seg.mean(axis=1, keepdims=True), axis=1)) / m * 100.0
+    f = np.fft.rfftfreq(m, dt)
+    band = (f >= BAND_F_MIN) & (f <= BAND_F_MAX)
+    fb = f[band]
+    # W_zi^10 = 0.896^10 A³ F / f: sum the 10th powers directly (no 0.1-power round trip).
+    total = (0.896**10 * _band_correction(fb) / fb) @ (amp[:, band] ** 3).T
+    return total**0.1
+
+
+def sperling_band(acc: ArrayLike, dt: float, segment_s: float = BAND_SEGMENT_S) -> float:
+    """Sperling index by the GB 5599 band method: the **mean** of the segment indices.
+
+    W_z = (1/K) Σ_k W_z,k over the K whole segments of length T_s (``segment_s``, 5 s by
+    default) of the record; each W_z,k is the cubic-norm band index of
+    :func:`sperling_band_segments`. With a fixed T_s the result does not drift with the record
+    length: for a stationary record its expectation is that of one segment and its scatter
+    falls as σ_k/√K, with σ_k/W_z ≈ 0.155/√N_e for Gaussian signals (0.155 = 0.1 × the
+    coefficient of variation of A_i³ for Rayleigh-distributed A_i; N_e = (Σ w_i)²/Σ w_i² the
+    effective number of lines with weights w_i = E[A_i³] F(f_i)/f_i).
+
+    Parameters
+    ----------
+    acc : array_like
+        Acceleration samples [m/s²]; at least one segment long.
+    dt : float
+        Sample interval [s].
+    segment_s : float
+        Segment length T_s [s] (≥ 2 s); :data:`BAND_SEGMENT_S` = 5 s by default.
 
     Returns
     -------
     float
-        W_z [-] (0 if no line falls inside the band).
+        Mean W_z [-] over the segments.
     """
-    a, dt = _check_record(acc, dt)
-    n = a.size
-    amp = 2.0 * np.abs(np.fft.rfft(a - a.mean())) / n * 100.0  # peak amplitude, cm/s²
-    f = np.fft.rfftfreq(n, dt)
-    band = (f >= BAND_F_MIN) & (f <= BAND_F_MAX) & (amp > 0.0)
-    if not band.any():
-        return 0.0
-    fb, ab = f[band], amp[band]
-    # W_zi^10 = 0.896^10 A³ F / f: sum the 10th powers directly (no 0.1-power round trip).
-    total = np.sum(0.896**10 * ab**3 * _band_correction(fb) / fb)
-    return float(total**0.1)
+    return float(np.mean(sperling_band_segments(acc, dt, segment_s)))
 
 
 _GB5599 = ((2.5, "excellent"), (2.75, "good"), (3.0, "acceptable"))

@@ -228,7 +228,7 @@ class SimulationResult:
         output: str = "carbody.acc_centre",
         method: str = "filter",
         discard_s: float | None = None,
-    ) -> float:
+    ) -> float | None:
         """Time-domain Sperling index W_z of an acceleration output.
 
         Parameters
@@ -253,7 +253,8 @@ class SimulationResult:
         if key not in self._cache:
             acc = self._record(output, discard_s)
             fn = comfort.sperling_filter if method == "filter" else comfort.sperling_band
-            self._cache[key] = fn(acc, self.step_s)
+            short = method == "band" and not comfort.band_segment_count(acc.size, self.step_s)
+            self._cache[key] = None if short else fn(acc, self.step_s)  # n/a: < one segment
         return self._cache[key]
 
     def sperling_covariance(self, output: str = "carbody.acc_centre") -> float | None:

@@ -69,6 +69,9 @@ def summary(result: SimulationResult) -> dict[str, Any]:
     }
 
 
+_NA = ("(no spectrum: measured profile)", "(record shorter than one band segment)")
+
+
 def format_comfort_table(result: SimulationResult) -> str:
     """Text table of W_z with its rating at every recorded carbody position and method."""
     from .host import COVARIANCE_LABEL, SPERLING_METHODS
@@ -91,7 +94,7 @@ def format_comfort_table(result: SimulationResult) -> str:
             value = row["wz"][key]
             pos = f"{_label(row['output']):<14} {row['position_m']:>6.2f}" if first else " " * 21
             text = "   n/a" if value is None else f"{value:6.3f}"
-            rating = row["rating"][key] or "(no spectrum: measured profile)"
+            rating = row["rating"][key] or _NA[key == "band"]
             lines.append(f"{pos}  {label:<{width}}  {text}  {rating}")
             first = False
     return "\n".join(lines)

@@ -6,9 +6,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fmu_carbody.comfort import (
+    BAND_SEGMENT_S,
+    band_segment_count,
     perception_filter,
     rating,
     sperling_band,
+    sperling_band_segments,
     sperling_filter,
     sperling_from_rms,
     sperling_weighting,
@@ -105,18 +108,19 @@ def test_band_method_single_line_formula():
     acc = 0.02 * np.cos(2 * np.pi * 4.0 * t)
     expected = 0.896 * (2.0**3 * 0.325 * 4.0**2 / 4.0) ** 0.1
     assert sperling_band(acc, dt) == pytest.approx(expected, rel=1e-10)
-    # Lines below 0.5 Hz are ignored: a 0.3 Hz sinusoid scores nothing.
-    assert sperling_band(0.5 * np.sin(2 * np.pi * 0.3 * t), dt) == pytest.approx(0.0, abs=0.3)
+    # Lines below 0.5 Hz are ignored: a 0.4 Hz sinusoid (two periods per 5 s segment, so no
+    # leakage) scores only its rounding noise, (1e-15 cm/s²)^0.3 ≈ 3e-5.
+    assert sperling_band(0.5 * np.sin(2 * np.pi * 0.4 * t), dt) == pytest.approx(0.0, abs=1e-3)
 
 
 def test_band_method_is_cubic_norm_not_rms():
     # Two lines: the band method combines the line indices as (Σ W_zi^10)^(1/10); the RMS
     # method combines the weighted powers, (a_1² + a_2²)^0.15. For equal indices the first
-    # grows by 2^0.1 = 1.072, the second by 2^0.15 = 1.110.
+    # grows by 2^0.1 = 1.072, the second by 2^0.15 = 1.110 (here the indices are nearly equal).
     dt = 5e-3
     t = np.arange(0.0, 10.0, dt)
     one = 0.02 * np.cos(2 * np.pi * 3.0 * t)
-    other = 0.02 * np.cos(2 * np.pi * 3.5 * t)
+    other = 0.02 * np.cos(2 * np.pi * 3.6 * t)  # on the 0.2 Hz lines of a 5 s segment
     w1, w2 = sperling_band(one, dt), sperling_band(other, dt)
     both = sperling_band(one + other, dt)
     assert both == pytest.approx((w1**10 + w2**10) ** 0.1, rel=1e-9)
@@ -124,6 +128,76 @@ def test_band_method_is_cubic_norm_not_rms():
     rms_both = sperling_filter(one + other, dt)
     assert rms_both == pytest.approx((r1 ** (2 / 0.3) + r2 ** (2 / 0.3)) ** 0.15, rel=5e-3)
     assert rms_both / max(r1, r2) > both / max(w1, w2) + 0.02
+
+
+def _band_line_weights(dt, segment_s):
+    """Lines f_i of one segment in the band and their weights F(f_i)/f_i (DESIGN.md §4.3)."""
+    f = np.fft.rfftfreq(round(segment_s / dt), dt)
+    f = f[(f >= 0.5) & (f <= 40.0)]
+    return f, np.where(f < 5.9, 0.325 * f**2, np.where(f < 20.0, 400.0 / f**2, 1.0)) / f
+
+
+def test_band_method_does_not_drift_with_record_length():
+    # Gaussian white noise (σ_x = 0.05 m/s², dt = 5 ms): a stationary record whose 5 s
+    # segments are independent. Each line amplitude A_i of a segment of m samples is
+    # Rayleigh with σ_R² = 2σ_x²/m, so E[A³] = 3√(π/2) σ_R³ and Var(A³) = (48 − 9π/2) σ_R⁶;
+    # the segment index is 0.896 (Σ w_i A_i³)^0.1 with w_i = F(f_i)/f_i (in cm/s²).
+    dt, sx, seg = 5e-3, 0.05, BAND_SEGMENT_S
+    x = sx * np.random.default_rng(7).standard_normal(round(240.0 / dt))
+    m = round(seg / dt)
+    _, w = _band_line_weights(dt, seg)
+    sr = 100.0 * sx * math.sqrt(2.0 / m)
+    e3, v3 = 3 * math.sqrt(math.pi / 2) * sr**3, (48 - 4.5 * math.pi) * sr**6
+    # Delta method: E[W] = 0.896 (e3 Σw)^0.1 (Jensen bias 0.045 CV² ≈ 1e-4, negligible),
+    # σ_W/W = 0.1 √(v3 Σw²)/(e3 Σw).
+    expected = 0.896 * (e3 * w.sum()) ** 0.1
+    rel_sd = 0.1 * math.sqrt(v3 * np.sum(w**2)) / (e3 * w.sum())
+    per = sperling_band_segments(x, dt)
+    assert per.size == 48
+    assert np.std(per, ddof=1) / np.mean(per) == pytest.approx(rel_sd, rel=0.3)  # χ², 47 dof
+    w60, w240 = sperling_band(x[: round(60.0 / dt)], dt), sperling_band(x, dt)
+    # The 60 s mean (12 segments) is part of the 240 s one (48): their difference has the
+    # standard deviation σ √(1/12 − 1/48) = σ/4. Four of those: a false alarm rate of 6e-5.
+    sd = rel_sd * expected
+    assert abs(w60 - w240) <= 4 * sd / 4
+    assert w240 == pytest.approx(expected, abs=4 * sd / math.sqrt(48))
+    # What the segments cure: one FFT of the whole record falls as T^(-0.05), 4^(-0.05) =
+    # 0.933 from 60 to 240 s, far outside the scatter above.
+    whole = [sperling_band(x[: round(t / dt)], dt, segment_s=t) for t in (60.0, 240.0)]
+    assert whole[1] / whole[0] == pytest.approx(4**-0.05, abs=0.015)
+    assert abs(whole[1] / whole[0] - 1) > 10 * sd / 4 / expected
+
+
+def test_band_method_uses_whole_segments_only():
+    # 12.5 s at 5 ms: two whole 5 s segments, the last 2.5 s unused.
+    dt = 5e-3
+    t = np.arange(0.0, 12.5, dt)
+    acc = 0.02 * np.cos(2 * np.pi * 4.0 * t)
+    acc[2000:] *= 3.0  # a louder remainder does not count
+    assert band_segment_count(acc.size, dt) == 2
+    per = sperling_band_segments(acc, dt)
+    np.testing.assert_allclose(per, 0.896 * (2.0**3 * 0.325 * 4.0) ** 0.1, rtol=1e-10)
+    # The segments are averaged (mean of the indices): one quiet and one 3x louder segment.
+    acc[1000:] *= 3.0
+    assert sperling_band(acc, dt) == pytest.approx(np.mean(per) * (1 + 3**0.3) / 2, rel=1e-10)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({}, r"4\.99 s is shorter than one band segment of segment_s = 5 s"),
+        ({"segment_s": 1.0}, r"segment_s = 1\.0: .* at least 2 s"),
+        ({"segment_s": float("inf")}, r"segment_s = inf"),
+    ],
+)
+def test_band_method_rejects_records_shorter_than_one_segment(kwargs, match):
+    acc = np.sin(np.arange(0.0, 4.99, 1e-3))
+    with pytest.raises(ValueError, match=match):
+        sperling_band(acc, 1e-3, **kwargs)
+    with pytest.raises(ValueError, match=match):
+        sperling_band_segments(acc, 1e-3, **kwargs)
+    # The record itself is long enough for the filter method.
+    assert sperling_filter(acc, 1e-3) > 0.0
 
 
 @pytest.mark.parametrize(
@@ -175,7 +249,7 @@ def test_rating_rejects_bad_values():
 def test_both_methods_are_homogeneous_of_degree_0_3(scale, freq, seed):
     # W_z ∝ amplitude^0.3 exactly for both norms (4.42 a_w^0.3 and (Σ A_i³ ...)^0.1).
     dt = 5e-3
-    t = np.arange(0.0, 4.0, dt)
+    t = np.arange(0.0, 10.0, dt)
     rng = np.random.default_rng(seed)
     acc = 0.1 * np.sin(2 * np.pi * freq * t) + 0.02 * rng.standard_normal(t.size)
     for fn in (sperling_filter, sperling_band):
