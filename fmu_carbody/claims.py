@@ -31,7 +31,11 @@ DAMPINGS = (0.0, 0.015, 0.05)
 
 @dataclass(frozen=True)
 class ClaimResult:
-    """One finding: the paper's statement, the criterion, what this model computes."""
+    """One finding: the paper's statement, the criterion, what this model computes.
+
+    ``holds`` is the verdict on the finding as worded; ``partly`` marks a finding that fails
+    as worded while a named part of it (one figure's position) holds.
+    """
 
     number: int
     statement: str
@@ -39,6 +43,13 @@ class ClaimResult:
     computed: str
     holds: bool
     values: dict = field(default_factory=dict)
+    #: The finding as worded does not hold, but a stated part of it does (see ``criterion``).
+    partly: bool = False
+
+    @property
+    def verdict(self) -> str:
+        """``"yes"``, ``"partly"`` or ``"no"``."""
+        return "yes" if self.holds else ("partly" if self.partly else "no")
 
 
 def _positions(p: VehicleParameters) -> dict[str, float]:
@@ -101,20 +112,47 @@ def claim_1(p: VehicleParameters, step: float) -> ClaimResult:
     )
 
 
+#: Tolerance on "about 13 %" [percentage points]: a value outside 10–16 % would have been
+#: written "about 10 %" or "about 15 %" (the nearest round figures), so ± 3 points is the most
+#: the wording allows. Fixed before the results.
+CLAIM_2_TOLERANCE = 3.0
+
+
 def claim_2(p: VehicleParameters, f1: np.ndarray) -> ClaimResult:
-    w15, w5 = _curve(p, f1, 0.015).max(axis=0), _curve(p, f1, 0.05).max(axis=0)
+    """ "Raising ξ from 1.5 % to 5 % lowers the largest index by about 13 %."
+
+    "The largest index" is read literally: the maximum of W_z over the five positions and the
+    f_1 range of Figs 5 and 6, for each damping (it need not sit at the same position or
+    f_1 for both). The finding holds if its reduction is 13 ± :data:`CLAIM_2_TOLERANCE` %;
+    it holds *partly* if only the largest index of Fig. 5 (the centre) does.
+    """
+    c15, c5 = _curve(p, f1, 0.015), _curve(p, f1, 0.05)
+    w15, w5 = c15.max(axis=0), c5.max(axis=0)
     red = 100 * (1 - w5 / w15)
     names = list(_positions(p))
-    front, centre, rear = red[0], red[2], red[4]
-    holds = all(abs(r - 13.0) <= 3.0 for r in (centre, front))
+    (i15, k15), (i5, k5) = (np.unravel_index(np.argmax(c), c.shape) for c in (c15, c5))
+    largest = 100 * (1 - c5[i5, k5] / c15[i15, k15])
+    holds = abs(largest - 13.0) <= CLAIM_2_TOLERANCE
+    centre_holds = abs(red[2] - 13.0) <= CLAIM_2_TOLERANCE
     return ClaimResult(
         2,
         "Raising ξ from 1.5 % to 5 % lowers the largest index by about 13 %.",
-        "reduction of the peak of W_z(f_1) (Figs 5 and 6: centre and end) within 13 ± 3 %",
-        f"centre {centre:.1f} %, front end {front:.1f} % (rear end {rear:.1f} %, "
-        f"above bogie 1 {red[1]:.1f} %)",
+        "reduction of the largest W_z (maximum over the five positions and 4 ≤ f_1 ≤ 20 Hz) "
+        f"within 13 ± {CLAIM_2_TOLERANCE:g} %; partly if only the centre peak (Fig. 5) is",
+        f"largest index: {c15[i15, k15]:.3f} ({names[k15]}, f_1 = {f1[i15]:.2f} Hz) → "
+        f"{c5[i5, k5]:.3f} ({names[k5]}, f_1 = {f1[i5]:.2f} Hz), {largest:.1f} % lower; "
+        f"peak per position: centre {red[2]:.1f} %, front end {red[0]:.1f} %, "
+        f"above bogie 1 {red[1]:.1f} %, above bogie 2 {red[3]:.1f} %, rear end {red[4]:.1f} %",
         bool(holds),
-        {"reduction_pct": dict(zip(names, red.tolist(), strict=True))},
+        {
+            "reduction_pct": dict(zip(names, red.tolist(), strict=True)),
+            "largest_reduction_pct": float(largest),
+            "largest": {
+                "xi0.015": (float(c15[i15, k15]), names[k15], float(f1[i15])),
+                "xi0.05": (float(c5[i5, k5]), names[k5], float(f1[i5])),
+            },
+        },
+        partly=bool(not holds and centre_holds),
     )
 
 
@@ -133,13 +171,15 @@ def claim_3(p: VehicleParameters, f1: np.ndarray) -> ClaimResult:
     w = curve.max(axis=0)
     names = list(_positions(p))
     holds = w[2] <= 2.5 and w[0] <= 2.5
+    partly = not holds and w[2] <= 2.5
     # Lowest f_1 from which each position stays ≤ 2.5 (NaN if it never does).
     limits = [_settle_below(sel, col, 2.5) for col in curve.T]
     rear = "never" if np.isnan(limits[4]) else f"from {limits[4]:.2f} Hz"
     return ClaimResult(
         3,
         "W_z ≤ 2.5 when ξ = 1.5 % and f_1 > 7.5 Hz.",
-        "max W_z over 7.5 < f_1 ≤ 20 Hz, ξ = 1.5 %, at the centre and the end (Figs 5, 6) ≤ 2.5",
+        "max W_z over 7.5 < f_1 ≤ 20 Hz, ξ = 1.5 %, at the centre and the end (Figs 5, 6) "
+        "≤ 2.5; partly if only at the centre",
         f"max W_z: centre {w[2]:.3f}, front end {w[0]:.3f}, rear end {w[4]:.3f}, "
         f"above bogies {w[1]:.3f} / {w[3]:.3f}; ≤ 2.5 at the front end from f_1 = "
         f"{limits[0]:.2f} Hz, at the rear end {rear}",
@@ -148,6 +188,7 @@ def claim_3(p: VehicleParameters, f1: np.ndarray) -> ClaimResult:
             "max_wz": dict(zip(names, w.tolist(), strict=True)),
             "f1_limit": dict(zip(names, limits, strict=True)),
         },
+        partly=bool(partly),
     )
 
 
@@ -187,11 +228,25 @@ def claim_5(p: VehicleParameters, f1: np.ndarray) -> ClaimResult:
 
 
 def claim_6(p: VehicleParameters, step: float) -> ClaimResult:
+    """ "The resonant bending frequency rises with speed, as about V/l_b."
+
+    The criterion ("about": within 10 % of V/l_b) holds, but not uniformly: the ratio of the
+    W_z(f_1) peak to V/l_b falls steadily with speed (0.984 at 160 km/h to 0.904 at 350 km/h
+    with the defaults), a systematic drift, not scatter. Its cause: the geometric filter
+    T_b(f) = cos(2π l_w f/V) cos(2π l_b f/V) depends on f/V only, so its maximum sits at the
+    same 0.973 V/l_b at every speed (reported as ``tb_ratios``); what scales differently is
+    everything fixed in absolute frequency. The vehicle's transmissibility from the wheelsets
+    to the bending mode falls with frequency (the peak of the *unweighted* ∫S_acc df alone
+    moves from 0.982 to 0.937 V/l_b, checked with :func:`ride.acceleration_psd`), and the
+    Sperling weighting B(f) falls above about 6 Hz, pulling the weighted peak further down
+    to 0.903 V/l_b at 350 km/h, where V/l_b = 11.1 Hz.
+    """
     speeds = (160.0, 200.0, 250.0, 300.0, 350.0)
     centre = p.carbody_length / 2
-    ratios, peaks = [], []
+    ratios, peaks, tb_ratios = [], [], []
     for v in speeds:
         fr = float(resonant_frequency(v, 2, p))
+        tb_ratios.append(bounce_gain_maximum(v, 2, p) / fr)
         f, _ = peak_bending_frequency(
             p, v, centre, (0.75 * fr, 1.25 * fr), damping=0.015, step_hz=step
         )
@@ -206,9 +261,12 @@ def claim_6(p: VehicleParameters, step: float) -> ClaimResult:
         ", ".join(
             f"{v:g} km/h: {f:.2f} Hz ({r:.3f} V/l_b)"
             for v, f, r in zip(speeds, peaks, ratios, strict=True)
-        ),
+        )
+        + f"; systematic drift: the ratio falls from {ratios[0]:.3f} to {ratios[-1]:.3f} while "
+        f"the T_b maximum stays at {np.mean(tb_ratios):.3f} V/l_b (the suspension "
+        "transmissibility and B(f) fall with absolute frequency; see claims.claim_6)",
         holds,
-        {"speeds": list(speeds), "peaks": peaks, "ratios": ratios},
+        {"speeds": list(speeds), "peaks": peaks, "ratios": ratios, "tb_ratios": tb_ratios},
     )
 
 

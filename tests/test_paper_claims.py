@@ -27,11 +27,35 @@ def test_claim_1_resonance_near_6_2_hz_and_geometric_frequencies():
     assert v["tb_max"] == pytest.approx(6.18, abs=0.005)
 
 
-def test_claim_2_damping_5_percent_lowers_peak_by_about_13_percent():
-    red = claims.claim_2(P, F1).values["reduction_pct"]
-    # "by about 13 per cent": 13 ± 3 points, at the positions of Figs 5 (centre) and 6 (end).
+@pytest.fixture(scope="module")
+def claim2():
+    return claims.claim_2(P, F1).values
+
+
+def test_claim_2_centre_peak_lowered_by_about_13_percent(claim2):
+    # "by about 13 per cent": 13 ± 3 points (10–16 %: outside it the paper would have written
+    # "about 10" or "about 15"). The part that holds: the peak of Fig. 5 (centre), 12.3 %, and
+    # the front end of Fig. 6, 10.6 % (its ξ = 5 % maximum sits at the f_1 = 4 Hz grid edge).
+    red = claim2["reduction_pct"]
+    assert claims.CLAIM_2_TOLERANCE == 3.0
     assert red["centre"] == pytest.approx(13.0, abs=3.0)
     assert red["front end"] == pytest.approx(13.0, abs=3.0)
+    # The largest index is elsewhere: at the rear end, for both dampings, and it is the
+    # maximum of the per-position peaks.
+    for key in ("xi0.015", "xi0.05"):
+        assert claim2["largest"][key][1] == "rear end", key
+    assert claim2["largest_reduction_pct"] == pytest.approx(red["rear end"], abs=1e-9)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="does not hold with the reconstructed parameters: the largest index (rear end, "
+    "3.126 at f_1 = 6.00 Hz) falls only to 2.858 (5.80 Hz), by 8.6 %; above bogie 1 the "
+    "peak falls by 4.2 %",
+)
+def test_claim_2_largest_index_lowered_by_about_13_percent(claim2):
+    # The claim's words: "the largest index" = the maximum over positions and f_1.
+    assert claim2["largest_reduction_pct"] == pytest.approx(13.0, abs=3.0)
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +64,7 @@ def claim3():
 
 
 def test_claim_3_centre_below_2_5_above_7_5_hz(claim3):
+    # The part that holds (REPORT: "partly").
     assert claim3["max_wz"]["centre"] <= 2.5
 
 
@@ -74,6 +99,12 @@ def test_claim_6_resonance_rises_with_speed_as_v_over_lb():
     assert np.all(np.diff(v["peaks"]) > 0)
     # "as about V/l_b": within 10 %.
     np.testing.assert_allclose(v["ratios"], 1.0, atol=0.10)
+    # The drift stated in the report is systematic: the ratio falls at every speed step
+    # (0.984 → 0.904), while the geometric filter's own maximum is fixed at 0.973 V/l_b
+    # (T_b depends on f/V only), so the cause is frequency-fixed dynamics, not T_b.
+    assert np.all(np.diff(v["ratios"]) < 0)
+    np.testing.assert_allclose(v["tb_ratios"], v["tb_ratios"][0], rtol=1e-9)
+    assert v["tb_ratios"][0] == pytest.approx(6.18 / 6.35, abs=2e-3)
 
 
 def test_claim_7_bogie_bounce_at_7_63_hz_does_not_move_resonance():
@@ -99,7 +130,8 @@ def test_claim_8_higher_primary_damping_lowers_indices():
 
 
 def test_report_verdicts_match_the_tests():
-    # REPORT.md's "holds" column: all except claim 3.
+    # REPORT.md's "holds" column: claims 2 and 3 hold only at the centre (the xfails above).
     results = claims.evaluate_claims(quick=True)
     assert [r.number for r in results] == list(range(1, 9))
-    assert [r.holds for r in results] == [True, True, False, True, True, True, True, True]
+    assert [r.holds for r in results] == [True, False, False, True, True, True, True, True]
+    assert [r.verdict for r in results][1:3] == ["partly", "partly"]

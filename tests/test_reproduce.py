@@ -75,11 +75,13 @@ def test_report_has_cross_check_and_eight_findings(quick_run):
     rows = [
         line
         for line in text.splitlines()
-        if line.startswith("| ") and line.endswith((" | yes |", " | no |"))
+        if line.startswith("| ") and line.endswith((" | yes |", " | partly |", " | no |"))
     ]
     numbers = sorted(int(r.split("|")[1]) for r in rows)
     assert numbers == list(range(1, 9))
-    assert "(7 of 8 hold)" in text
+    assert "(6 of 8 hold, 2 partly)" in text
+    assert sum(r.endswith(" | partly |") for r in rows) == 2
+    assert "-core machine)" in text  # the run time says where it was measured
     for name in FIGURES:
         assert f"`{name}.png`" in text
 
