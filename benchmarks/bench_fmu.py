@@ -68,18 +68,23 @@ def run_raw(s: FMU2Slave, vin: list[int], vout: list[int], inputs) -> float:
     return time.perf_counter() - t0
 
 
-def bench_fmu(path, inputs) -> tuple[float, dict[str, float]]:
+def open_slave(path) -> tuple[FMU2Slave, dict[str, int]]:
+    """An initialised FMU2Slave of the FMU at ``path`` and its value references by name."""
     md = read_model_description(str(path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     s = FMU2Slave(
-        guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="CarbodyVertical"
+        guid=md.guid,
+        unzipDirectory=extract(str(path)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
     )
     s.instantiate()
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
-    vin = [vr[f"track.z[{j}]"] for j in range(1, 5)] + [vr[f"track.dz[{j}]"] for j in range(1, 5)]
-    vout = [vr[n] for n in ACC]
+    return s, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def run_wrapped(s: FMU2Slave, vin: list[int], vout: list[int], inputs) -> float:
+    """Seconds for the loop through FMU2Slave's wrapped setReal, doStep and getReal."""
     set_real, do_step, get_real = s.setReal, s.doStep, s.getReal
     t0 = time.perf_counter()
     t = 0.0
@@ -88,7 +93,16 @@ def bench_fmu(path, inputs) -> tuple[float, dict[str, float]]:
         do_step(t, H)
         get_real(vout)
         t += H
-    elapsed = time.perf_counter() - t0
+    return time.perf_counter() - t0
+
+
+def bench_fmu(path, inputs) -> tuple[float, dict[str, float]]:
+    s, vr = open_slave(path)
+    vin = [vr[f"track.z[{j}]"] for j in range(1, 5)] + [vr[f"track.dz[{j}]"] for j in range(1, 5)]
+    vout = [vr[n] for n in ACC]
+    elapsed = run_wrapped(s, vin, vout, inputs)
+    set_real, do_step, get_real = s.setReal, s.doStep, s.getReal
+    t = H * len(inputs)
     # Where the time goes: each call alone, 20 000 times.
     parts = {}
     m = 20_000
@@ -155,26 +169,9 @@ def bench_empty_fmu(inputs) -> tuple[float, float]:
         script = Path(tmp) / "carbody_bench_empty_slave.py"
         script.write_text(_EMPTY_SLAVE, encoding="utf-8")
         fmu = FmuBuilder.build_FMU(script, dest=tmp)
-        md = read_model_description(str(fmu))
-        s = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=extract(str(fmu)),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-        )
-        s.instantiate()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        s.exitInitializationMode()
+        s, _ = open_slave(fmu)
         vin, vout = list(range(8)), [8, 9, 10]
-        set_real, do_step, get_real = s.setReal, s.doStep, s.getReal
-        t0 = time.perf_counter()
-        t = 0.0
-        for u in inputs:
-            set_real(vin, u)
-            do_step(t, H)
-            get_real(vout)
-            t += H
-        elapsed = time.perf_counter() - t0
+        elapsed = run_wrapped(s, vin, vout, inputs)
         raw = run_raw(s, vin, vout, inputs)
         s.terminate()
         s.freeInstance()

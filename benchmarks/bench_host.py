@@ -89,8 +89,8 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3, help="runs of each (median taken)")
     args = parser.parse_args()
     fmu = ensure_fmu()
-    host_run(fmu, 15.0)  # warm imports and caches (longer than the 10.4 s transient)
-    bare_run(15.0)
+    host_run(fmu, 20.0)  # warm imports and caches (transient 10.4 s + two 5 s band segments)
+    bare_run(20.0)
     # Alternate the two so that both see the same machine load.
     hosts, bares = [], []
     for _ in range(args.repeat):

@@ -1,0 +1,38 @@
+"""The benchmark scripts keep running (short settings; their figures are not judged here).
+
+Speed is measured by running the scripts themselves (README, Benchmarks); these smoke runs
+only catch a script broken by a change elsewhere, as happened once when the band method
+started needing 5 s segments.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["bench_ride.py", "--skip-reproduce", "--repeat", "3"],
+        ["bench_fmu.py", "--steps", "2000"],
+        ["bench_host.py", "--duration", "21", "--repeat", "1"],
+    ],
+    ids=lambda a: a[0],
+)
+def test_benchmark_runs(args, tmp_path):
+    proc = subprocess.run(
+        [sys.executable, str(BENCH / args[0]), *args[1:]],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=600,
+        check=False,
+    )
+    # Exit 1 is a missed target (short runs miss them), not a broken script; a broken one
+    # dies with a traceback before its verdict lines.
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    assert "target" in proc.stdout, proc.stderr[-3000:]
