@@ -136,10 +136,15 @@ def sperling_from_rms(a_w_rms_m_s2: ArrayLike) -> float | NDArray[np.float64]:
     return float(wz) if wz.ndim == 0 else wz
 
 
-def _check_record(acc: ArrayLike, dt: float) -> tuple[NDArray[np.float64], float]:
+def _check_dt(dt: float) -> float:
     dt = float(dt)
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt = {dt!r}: sample interval must be positive and finite (s)")
+    return dt
+
+
+def _check_record(acc: ArrayLike, dt: float) -> tuple[NDArray[np.float64], float]:
+    dt = _check_dt(dt)
     a = np.asarray(acc, dtype=float)
     if a.ndim != 1:
         raise ValueError(f"acc: must be a 1-D acceleration record, got shape {a.shape}")
@@ -218,9 +223,7 @@ def band_segment_count(n_samples: int, dt: float, segment_s: float = BAND_SEGMEN
 
     0 means the record cannot be rated by the band method (:func:`sperling_band` rejects it).
     """
-    dt = float(dt)
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt = {dt!r}: sample interval must be positive and finite (s)")
+    dt = _check_dt(dt)
     return int(n_samples) // _check_segment(segment_s, dt)
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-__all__ = ["VehicleParameters"]
+__all__ = ["VehicleParameters", "check_speed"]
 
 _DEFAULT_CARBODY_MASS = 36_000.0
 _DEFAULT_CARBODY_LENGTH = 24.5
@@ -176,9 +176,7 @@ class VehicleParameters:
 
     def wheelset_delays(self, speed: float) -> tuple[float, float, float, float]:
         """Track delays τ_j = (0, 2 l_w, 2 l_b, 2 l_b + 2 l_w) / V [s] at ``speed`` V [m/s]."""
-        speed = float(speed)
-        if not (math.isfinite(speed) and speed > 0.0):
-            raise ValueError(f"speed = {speed!r}: must be a positive finite value in m/s")
+        speed = check_speed(speed)
         x1 = self.wheelset_positions[0]
         return tuple((x - x1) / speed for x in self.wheelset_positions)  # type: ignore[return-value]
 
@@ -267,6 +265,15 @@ class VehicleParameters:
     def replace(self, **changes: Any) -> VehicleParameters:
         """Shorthand for :func:`dataclasses.replace`."""
         return dataclasses.replace(self, **changes)
+
+
+def check_speed(speed: float) -> float:
+    """Return the running speed V [m/s] as a float, or raise ValueError unless it is positive
+    and finite."""
+    speed = float(speed)
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f"speed = {speed!r}: must be a positive finite value in m/s")
+    return speed
 
 
 def _is_number(value: Any) -> bool:

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
 from ..atomic import atomic_write
-from ..parameters import VehicleParameters
+from ..parameters import VehicleParameters, check_speed
 
 __all__ = [
     "TrackProfile",
@@ -176,13 +176,6 @@ def _offsets(params: VehicleParameters) -> tuple[float, float, float, float]:
     return tuple(xj - x[0] for xj in x)  # type: ignore[return-value]
 
 
-def _check_speed(speed: float) -> float:
-    speed = float(speed)
-    if not (math.isfinite(speed) and speed > 0.0):
-        raise ValueError(f"speed = {speed!r}: must be a positive finite value in m/s")
-    return speed
-
-
 def required_length(params: VehicleParameters, speed: float, duration: float) -> float:
     """Profile length [m] a run needs: V T for the leading wheelset plus d₄ behind it.
 
@@ -195,7 +188,7 @@ def required_length(params: VehicleParameters, speed: float, duration: float) ->
     duration : float
         T [s].
     """
-    speed = _check_speed(speed)
+    speed = check_speed(speed)
     duration = float(duration)
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration = {duration!r}: must be a positive finite time in s")
@@ -212,7 +205,7 @@ def check_profile_length(
     ValueError
         If it is shorter than :func:`required_length`, naming its source and last line.
     """
-    V = _check_speed(speed)
+    V = check_speed(speed)
     d4 = _offsets(params)[-1]
     needed = profile.start + d4 + V * duration
     if needed > profile.end * (1 + 1e-12) + 1e-9:
@@ -253,7 +246,7 @@ def wheelset_inputs(
     ValueError
         If the profile is shorter than the run, naming its source and last line.
     """
-    V = _check_speed(speed)
+    V = check_speed(speed)
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
         raise ValueError("time must be a strictly increasing 1-D array of ≥ 2 times from t = 0")

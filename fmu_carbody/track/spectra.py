@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..parameters import check_speed
+
 __all__ = [
     "GERMAN_HIGH",
     "GERMAN_LOW",
@@ -32,13 +34,6 @@ __all__ = [
 
 #: Intensity q of the unit white noise that drives a shaping filter (DESIGN.md §3.2).
 WHITE_NOISE_INTENSITY = math.pi
-
-
-def _check_speed(speed: float) -> float:
-    speed = float(speed)
-    if not (math.isfinite(speed) and speed > 0.0):
-        raise ValueError(f"speed = {speed!r}: must be a positive finite value in m/s")
-    return speed
 
 
 @dataclass(frozen=True)
@@ -80,7 +75,7 @@ class TrackSpectrum(ABC):
 
     def psd_omega(self, omega: ArrayLike, speed: float) -> NDArray[np.float64]:
         """Temporal PSD S_ω(ω) = S_v(ω/V)/V [m²/(rad/s)] at ω [rad/s], speed V [m/s]."""
-        V = _check_speed(speed)
+        V = check_speed(speed)
         return self.psd(np.asarray(omega, dtype=float) / V) / V
 
     def psd_hz(self, freq_hz: ArrayLike, speed: float) -> NDArray[np.float64]:
@@ -141,7 +136,7 @@ class GermanHighSpeedSpectrum(TrackSpectrum):
 
     def shaping_filter(self, speed: float) -> ShapingFilter:
         """G_v(s) = Ω_c √(A_v V³) / (s² + (Ω_r + Ω_c) V s + Ω_r Ω_c V²) in controllable form."""
-        V = _check_speed(speed)
+        V = check_speed(speed)
         oc, orr = self.cutoff, self.corner
         a1 = (orr + oc) * V
         a0 = orr * oc * V**2
