@@ -24,7 +24,15 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def dist(tmp_path_factory):
-    """sdist and wheel of this checkout, built with this environment (its zig, no download)."""
+    """sdist and wheel of this checkout, built with this environment (its zig, no download);
+    under ``.ci/run`` the pair it built from this checkout (``FMU_CARBODY_DIST``)."""
+    version = fmu_carbody.__version__
+    names = (f"fmu_carbody-{version}-py3-none-any.whl", f"fmu_carbody-{version}.tar.gz")
+    given = os.environ.get("FMU_CARBODY_DIST")
+    if given:
+        wheel, sdist = (Path(given) / name for name in names)
+        assert wheel.is_file() and sdist.is_file(), f"FMU_CARBODY_DIST={given}: no {names}"
+        return wheel, sdist
     out = tmp_path_factory.mktemp("dist")
     proc = subprocess.run(
         [sys.executable, "-m", "build", "--no-isolation", "--outdir", str(out), str(ROOT)],
@@ -33,9 +41,7 @@ def dist(tmp_path_factory):
         timeout=1800,
     )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    version = fmu_carbody.__version__
-    wheel = out / f"fmu_carbody-{version}-py3-none-any.whl"
-    sdist = out / f"fmu_carbody-{version}.tar.gz"
+    wheel, sdist = (out / name for name in names)
     assert wheel.is_file() and sdist.is_file(), sorted(p.name for p in out.iterdir())
     return wheel, sdist
 
