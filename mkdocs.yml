@@ -62,3 +62,4 @@ nav:
       - FMI system: api/system.md
       - The paper: api/paper.md
       - Studies: api/study.md
+      - Command line: api/cli.md

@@ -27,7 +27,6 @@ LAYERS = {
     "paper": {"model", "track", "analysis", "atomic"},
     "study": {"model", "track", "analysis", "carbody", "fmu", "control", "cosim", "atomic"},
     "system": {"model", "track", "analysis", "fmu", "control", "cosim", "atomic"},
-    "cli_control": {"model", "track", "analysis", "fmu", "control", "atomic"},
     "cli": {
         "model",
         "track",
@@ -40,7 +39,6 @@ LAYERS = {
         "study",
         "system",
         "atomic",
-        "cli_control",
     },
 }
 

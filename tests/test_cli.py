@@ -3,8 +3,8 @@ from pathlib import Path
 
 import pytest
 
-from fmu_carbody import VehicleParameters, cli
-from fmu_carbody.cli import build_main, main
+from fmu_carbody import VehicleParameters
+from fmu_carbody.cli import build_main, main, modes
 
 
 def test_modes_default(capsys):
@@ -46,7 +46,7 @@ def test_interruptions_and_errors_are_one_line_not_a_traceback(
     def failing(params):
         raise exc
 
-    monkeypatch.setattr(cli, "VerticalVehicle", failing)
+    monkeypatch.setattr(modes, "VerticalVehicle", failing)
     assert main(["modes"]) == code
     err = capsys.readouterr().err
     assert err.startswith(message) and err.count("\n") == 1

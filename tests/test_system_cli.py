@@ -210,13 +210,13 @@ def test_simulate_system_runs_a_pickled_controller_only_when_trusted(
 
 
 def test_controller_module_attribute_is_an_instance_class_or_factory():
-    from fmu_carbody.cli import _load_controller
+    from fmu_carbody.cli.system import load_controller
 
     from .system_controllers import INSTANCE, SkyhookWithSecondaryDamping
 
-    assert _load_controller(f"{CONTROLLERS}:INSTANCE") is INSTANCE
-    assert _load_controller(f"{CONTROLLERS}:default_controller").gain == 25e3
-    made = _load_controller(f"{CONTROLLERS}:SkyhookWithSecondaryDamping")
+    assert load_controller(f"{CONTROLLERS}:INSTANCE") is INSTANCE
+    assert load_controller(f"{CONTROLLERS}:default_controller").gain == 25e3
+    made = load_controller(f"{CONTROLLERS}:SkyhookWithSecondaryDamping")
     assert made == SkyhookWithSecondaryDamping()
 
 

@@ -7,27 +7,20 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from .atomic import check_writable
-from .model.parameters import VehicleParameters
+from ..atomic import check_writable
+from ..model.parameters import VehicleParameters
+from .options import add_params_option, add_spectrum_option, add_speed_option, load_params
 
-__all__ = ["add_control_parser"]
+__all__ = ["DESIGN_METHODS", "add_parser", "run"]
 
 DESIGN_METHODS = ("lqg", "modal", "skyhook")
 
 
-def _load_params(spec: str | None) -> VehicleParameters:
-    params = VehicleParameters() if spec is None else VehicleParameters.load(spec)
-    for message in params.implausible():
-        print(f"fmu-carbody: warning: {spec}: {message}", file=sys.stderr)
-    return params
-
-
 def _actuator(text: str | None):
     """``ideal``, ``first_order:F_A`` or ``second_order:F_A[:ZETA]`` → Actuator."""
-    from .control.plant import Actuator
+    from ..control.plant import Actuator
 
     if text is None or text == "ideal":
         return Actuator()
@@ -57,8 +50,8 @@ def _gains(text: str) -> tuple[float, float, float]:
 
 
 def _design(args: argparse.Namespace, params: VehicleParameters):
-    from .control.design import MODAL_GAINS, LqgWeights, lqg, modal_skyhook, skyhook
-    from .control.plant import design_plant
+    from ..control.design import MODAL_GAINS, LqgWeights, lqg, modal_skyhook, skyhook
+    from ..control.plant import design_plant
 
     actuator = _actuator(args.actuator)
     if args.method == "skyhook":
@@ -72,7 +65,7 @@ def _design(args: argparse.Namespace, params: VehicleParameters):
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
-    from .control.targets import rate, table
+    from ..control.targets import rate, table
 
     for flag, value, methods in (
         ("--weights", args.weights, ("lqg",)),
@@ -81,7 +74,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
         if value is not None and args.method not in methods:
             raise ValueError(f"{flag}: applies to --method {' or '.join(methods)}")
     check_writable(args.out)
-    params = _load_params(args.params)
+    params = load_params(args.params)
     ctrl = _design(args, params)
     path = ctrl.save(args.out, step_s=args.step)
     figures = rate(params, args.speed, ctrl, track=args.track)
@@ -94,14 +87,14 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .control import load_controller
-    from .control.design import lqg, modal_skyhook, skyhook
-    from .control.plant import design_plant
-    from .control.targets import plot_psd, rate, table
+    from ..control import load_controller
+    from ..control.design import lqg, modal_skyhook, skyhook
+    from ..control.plant import design_plant
+    from ..control.targets import plot_psd, rate, table
 
     if args.plot is not None:
         check_writable(args.plot)
-    params = _load_params(args.params)
+    params = load_params(args.params)
     if args.controllers:
         ctrls = [load_controller(p) for p in args.controllers]
     else:
@@ -131,23 +124,32 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_control_parser(sub: argparse._SubParsersAction, params_help: str) -> None:
-    """The ``control`` command and its ``design`` and ``compare`` subcommands."""
-    from .track import spectrum_names
-
-    p = sub.add_parser(
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``control`` command and its ``design`` and ``compare`` subcommands."""
+    p = subparsers.add_parser(
         "control",
         help="design an active-suspension controller (LQG, modal skyhook, skyhook) or compare",
         description="Design a controller on the model and write ctrl.json, or compare "
         "controllers analytically (covariance or frequency method).",
     )
     csub = p.add_subparsers(dest="control_command", required=True, metavar="SUBCOMMAND")
+    _add_design_parser(csub)
+    _add_compare_parser(csub)
+    p.set_defaults(func=run)
 
-    def common(q: argparse.ArgumentParser) -> None:
-        q.add_argument("--speed", type=float, default=200.0, help="km/h (default 200)")
-        q.add_argument("--params", metavar="NAME_OR_FILE", help=params_help)
-        q.add_argument("--track", default="german_high", choices=spectrum_names())
 
+def run(args: argparse.Namespace) -> int:
+    """``control design`` or ``control compare``; exit status 0."""
+    return {"design": _cmd_design, "compare": _cmd_compare}[args.control_command](args)
+
+
+def _add_common(q: argparse.ArgumentParser) -> None:
+    add_speed_option(q, 200.0, "km/h (default 200)")
+    add_params_option(q)
+    add_spectrum_option(q)
+
+
+def _add_design_parser(csub: argparse._SubParsersAction) -> None:
     q = csub.add_parser("design", help="design one controller and write ctrl.json")
     q.add_argument("--method", required=True, choices=DESIGN_METHODS)
     q.add_argument(
@@ -164,9 +166,10 @@ def add_control_parser(sub: argparse._SubParsersAction, params_help: str) -> Non
     )
     q.add_argument("--step", type=float, default=1e-3, help="step of the discrete realisation")
     q.add_argument("--out", required=True, metavar="ctrl.json")
-    common(q)
-    q.set_defaults(func=_cmd_design)
+    _add_common(q)
 
+
+def _add_compare_parser(csub: argparse._SubParsersAction) -> None:
     q = csub.add_parser(
         "compare",
         help="passive against skyhook and controllers: indices, force, deflection, PSD",
@@ -179,5 +182,4 @@ def add_control_parser(sub: argparse._SubParsersAction, params_help: str) -> Non
     )
     q.add_argument("--method", default="covariance", choices=("covariance", "frequency"))
     q.add_argument("--plot", metavar="FILE.png", help="PSD of the centre acceleration")
-    common(q)
-    q.set_defaults(func=_cmd_compare)
+    _add_common(q)
