@@ -172,3 +172,51 @@ def test_no_test_module_imports_another_test_module():
                 names = [a.name for a in node.names]
             bad += [f"{path.name}: {n}" for n in names if n.split(".")[-1].startswith("test_")]
     assert not bad, "\n".join(bad)
+
+
+def _is_private(identifier: str) -> bool:
+    return identifier.startswith("_") and not identifier.startswith("__")
+
+
+def _private_imports(name: str, path: Path) -> list[str]:
+    """Underscore names that module ``name`` takes from another package module: ``from .x
+    import _f`` and ``x._f`` on a module ``x`` it imported from the package (a module alias
+    such as ``from . import track as _track`` is a module, not a private name)."""
+    is_package = path.name == "__init__.py"
+    package = name.split(".") if name else []
+    if not is_package:
+        package = package[:-1]
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found, modules = [], set()
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level > 0:
+            base = package[: len(package) - (node.level - 1)]
+            target = ".".join([*base, *(node.module.split(".") if node.module else [])])
+        elif node.module and node.module.split(".")[0] == "fmu_carbody":
+            target = ".".join(node.module.split(".")[1:])
+        else:
+            continue
+        for alias in node.names:
+            sub = ".".join(p for p in (target, alias.name) if p)
+            if sub in MODULES:
+                modules.add(alias.asname or alias.name)
+            elif _is_private(alias.name) and target != name:
+                found.append(f"{name}:{node.lineno} imports {alias.name} from {target}")
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+            and _is_private(node.attr)
+        ):
+            found.append(f"{name}:{node.lineno} uses {node.value.id}.{node.attr}")
+    return found
+
+
+def test_no_private_names_are_imported_across_modules():
+    """A name with a leading underscore is its module's own (docs/develop.md, conventions):
+    what another module needs is promoted to a public, documented name or moved."""
+    found = [hit for name, path in MODULES.items() for hit in _private_imports(name, path)]
+    assert not found, "\n".join(found)

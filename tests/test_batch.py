@@ -66,8 +66,8 @@ def test_near_defective_vehicles_use_the_per_call_solves(monkeypatch):
     # both switch to linear solves; they must still agree, and with the modal values.
     cases = CASES[:3]
     modal = batch.sperling([c[0] for c in cases], [c[1] for c in cases], POSITIONS)
-    monkeypatch.setattr(linear, "_MODAL_COND_LIMIT", 1.0)
-    monkeypatch.setattr(batch, "_MODAL_COND_LIMIT", 1.0)
+    monkeypatch.setattr(linear, "MODAL_COND_LIMIT", 1.0)
+    monkeypatch.setattr(batch, "MODAL_COND_LIMIT", 1.0)
     solved = batch.sperling([c[0] for c in cases], [c[1] for c in cases], POSITIONS)
     per_call = np.array([ride.sperling(p, v, POSITIONS) for p, v, _ in cases])
     np.testing.assert_allclose(solved, per_call, rtol=1e-12, atol=0)

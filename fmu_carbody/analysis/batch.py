@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from threadpoolctl import threadpool_limits
 
-from ..model.linear import _MODAL_COND_LIMIT, StateSpace
+from ..model.linear import MODAL_COND_LIMIT, StateSpace
 from ..model.parameters import VehicleParameters, check_speed_kmh
 from ..model.vehicle import N_WHEELSETS, VehicleStack
 from ..track import TrackSpectrum, get_spectrum
@@ -50,6 +50,7 @@ __all__ = [
     "Weighting",
     "quadrature_grids",
     "sperling",
+    "track_response",
     "weighted_variances",
 ]
 
@@ -130,13 +131,28 @@ def _check_weightings(weightings) -> tuple[Weighting, ...]:
 
 
 # ---------------------------------------------------------------------------- kernels
-def _track_response(
+def track_response(
     system: StateSpace, freq_hz: NDArray[np.float64], delays: NDArray[np.float64]
 ) -> NDArray[np.complex128]:
-    """Carbody response per unit track amplitude at wheelset 1, exact delays, shape (k, p).
+    """Carbody response per unit track amplitude at wheelset 1, exact delays.
 
     The track enters as u = [e(ω), jω e(ω), 0, 0] with e_j(ω) = exp(−jωτ_j) (wheelset j sees
     wheelset 1's input τ_j later) and ż_w = jω z_w (docs/design.md §5).
+
+    Parameters
+    ----------
+    system : StateSpace
+        The vehicle's state space: inputs the wheelset displacements [m] and velocities
+        [m/s], outputs p carbody accelerations [m/s²].
+    freq_hz : ndarray, shape (k,)
+        Frequencies [Hz].
+    delays : ndarray, shape (4,)
+        τ_j, the delay of wheelset j behind wheelset 1 [s] (τ_1 = 0).
+
+    Returns
+    -------
+    ndarray, shape (k, p), complex
+        The outputs per metre of track irregularity [m/s² per m].
     """
     jw = 2j * np.pi * freq_hz[:, None]
     e = np.exp(-jw * delays[None, :])
@@ -363,10 +379,10 @@ def _evaluate_stack(stack, vidx, problems, speeds, spectra, x, weightings, out) 
     # between the two bounds.
     Vinv = np.linalg.inv(V)
     est = np.linalg.norm(V, axis=(1, 2)) * np.linalg.norm(Vinv, axis=(1, 2))
-    modal = est < _MODAL_COND_LIMIT
-    unsure = ~modal & (est < _MODAL_COND_LIMIT * V.shape[1])
+    modal = est < MODAL_COND_LIMIT
+    unsure = ~modal & (est < MODAL_COND_LIMIT * V.shape[1])
     if unsure.any():
-        modal[unsure] = np.linalg.cond(V[unsure]) < _MODAL_COND_LIMIT
+        modal[unsure] = np.linalg.cond(V[unsure]) < MODAL_COND_LIMIT
     n_track = 8  # u = [z_w1..4, ż_w1..4]; the actuator inputs are zero here
     bt = Vinv @ stack.B[:, :, :n_track]  # (M, n, 8)
     ct = C_acc @ V  # (M, p, n)
@@ -377,7 +393,7 @@ def _evaluate_stack(stack, vidx, problems, speeds, spectra, x, weightings, out) 
         tau_i = np.array(stack.params[v].wheelset_delays(speeds[i]))
         kinks = np.array([spectra[i].kink_frequencies_hz(speeds[i])])
         f, w = (g[0] for g in quadrature_grids(lam[v][None], tau_i[None].max(axis=1), kinks))
-        H = _track_response(system, f, tau_i)
+        H = track_response(system, f, tau_i)
         S = spectra[i].psd_hz(speeds[i], f)
         for k, weighting in enumerate(weightings):
             g = w * weighting.gain(f) ** 2 * S

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..model.parameters import VehicleParameters
 from ..model.vehicle import VerticalVehicle
 from ..track import TrackSpectrum, get_spectrum
-from .batch import _track_response, quadrature_grids
+from .batch import quadrature_grids, track_response
 from .batch import sperling as batch_sperling
 from .comfort import (
     EN12299_BLOCK_S,
@@ -145,7 +145,7 @@ def frequency_response(
     f = _check_freqs(freqs_hz)
     vehicle = VerticalVehicle(params)
     x = _check_positions(vehicle, positions)
-    return _track_response(vehicle.state_space(x), f, delays)
+    return track_response(vehicle.state_space(x), f, delays)
 
 
 def acceleration_psd(
@@ -253,7 +253,7 @@ class _Problem:
     def weighted_psd(self, f: NDArray[np.float64], weighting: Weighting) -> NDArray[np.float64]:
         """|W(f)|² |H(f)|² S_f(f) [(m/s²)²/Hz] per frequency and position, 0 at f = 0 (every
         weighting has a zero there; some spectra, e.g. FRA's, are infinite there)."""
-        H = _track_response(self.system, f, self.delays)
+        H = track_response(self.system, f, self.delays)
         pos = f > 0.0
         g = np.zeros(f.size)
         g[pos] = weighting.gain(f[pos]) ** 2 * self.spectrum.psd_hz(self.speed_kmh, f[pos])

@@ -22,7 +22,7 @@ from .interface import (
 )
 
 #: The conventions both FMU variants document (pythonfmu and native), as HTML list items.
-_CONVENTIONS_ITEMS = """\
+CONVENTIONS_ITEMS = """\
 <li>SI units throughout (declared in UnitDefinitions). Displacements positive upward; a pitch
 angle is positive when the front rises. x is measured from the <em>leading</em> end of the
 carbody (0 &le; x &le; L). Wheelsets 1..4 run from leading to trailing; bogie 1 leads.</li>
@@ -31,13 +31,23 @@ carbody (0 &le; x &le; L). Wheelsets 1..4 run from leading to trailing; bogie 1 
 exitInitializationMode (all zero by default). In initialisation mode the outputs already
 show that equilibrium for the parameters and inputs set so far (InitialUnknowns).</li>"""
 
-__all__ = ["backends_html", "fmpy_example_html", "range_text", "render_index_html"]
+__all__ = [
+    "CONVENTIONS_ITEMS",
+    "ESTIMATE_SLOPE_HTML",
+    "STYLE",
+    "backends_html",
+    "fmpy_example_html",
+    "html_table",
+    "range_text",
+    "render_index_html",
+]
 
 #: File name of the pythonfmu FMU (fmu/build.py: PYTHONFMU_FMU_NAME).
 _PYTHONFMU_FILE = "CarbodyVertical_pythonfmu.fmu"
 
 
-def _table(rows, header) -> str:
+def html_table(rows, header) -> str:
+    """An HTML table of ``rows`` (any values, shown with ``str``) under ``header``, escaped."""
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "\n".join(
         "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows
@@ -45,7 +55,8 @@ def _table(rows, header) -> str:
     return f"<table>\n<tr>{head}</tr>\n{body}\n</table>"
 
 
-_ESTIMATE_SLOPE_HTML = """<p><code>track.estimate_slope</code> (Boolean parameter, default false)
+#: What ``track.estimate_slope`` does, as both variants document it (docs/design.md §6.2).
+ESTIMATE_SLOPE_HTML = """<p><code>track.estimate_slope</code> (Boolean parameter, default false)
 is for masters that can set neither <code>track.dz</code> nor input derivatives: the FMU then
 ignores <code>track.dz</code> and takes the slope over [t<sub>k</sub>, t<sub>k</sub> + h] as
 (p(t<sub>k</sub> + h) &minus; z<sub>k</sub>)/h, p the parabola through the
@@ -96,9 +107,9 @@ def parameter_tables() -> str:
         len(PARAMETERS) + 1, (estimate.name, "(Boolean)", "false", "", estimate.description)
     )
     calculated = [(v.name, v.unit, v.description) for v in SENSOR_POSITIONS]
-    return f"""{_table(rows, ("name", "unit", "default", "range", "meaning"))}
+    return f"""{html_table(rows, ("name", "unit", "default", "range", "meaning"))}
 <p>Calculated parameters (fixed; computed from the parameters, not settable):</p>
-{_table(calculated, ("name", "unit", "meaning"))}
+{html_table(calculated, ("name", "unit", "meaning"))}
 {_SENSORS_HTML}"""
 
 
@@ -106,10 +117,11 @@ def default_outputs_table() -> str:
     """The table of the outputs (names and order do not depend on the parameters)."""
     _, sensors = parameters_from_values({})
     outputs = [(o.name, o.unit, o.description) for o in output_maps(VerticalVehicle(), sensors)]
-    return _table(outputs, ("name", "unit", "meaning"))
+    return html_table(outputs, ("name", "unit", "meaning"))
 
 
-_STYLE = """body{font-family:sans-serif;max-width:60em;margin:auto;line-height:1.4}
+#: The style sheet of every FMU's documentation page.
+STYLE = """body{font-family:sans-serif;max-width:60em;margin:auto;line-height:1.4}
 table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 6px;text-align:left}
 code,pre{background:#f4f4f4}pre{padding:6px;overflow-x:auto}"""
 
@@ -156,7 +168,7 @@ def render_index_html() -> str:
     inputs = [(v.name, v.unit, v.description) for v in INPUTS]
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>CarbodyVertical FMU (pythonfmu)</title>
-<style>{_STYLE}</style></head><body>
+<style>{STYLE}</style></head><body>
 <h1>CarbodyVertical &mdash; FMI 2.0 co-simulation FMU (pythonfmu build)</h1>
 <p>Vertical dynamics of a railway vehicle with a flexible carbody (free&ndash;free
 Euler&ndash;Bernoulli beam, 0&ndash;4 bending modes) on two bogies with primary and secondary
@@ -170,7 +182,7 @@ not the paper's table.</p>
 
 <h2>Conventions</h2>
 <ul>
-{_CONVENTIONS_ITEMS}
+{CONVENTIONS_ITEMS}
 </ul>
 
 <h2>Parameters (fixed: set them before exitInitializationMode)</h2>
@@ -182,10 +194,10 @@ L/2, damping ratios in [0, 1), positive bending frequencies; sensor fractions ou
 fmi2Error</b>, with a log message naming the parameter and the rule it breaks. The instance is
 then terminated (<code>status.terminated</code> reads true, doStep returns fmi2Discard);
 <code>fmi2Reset</code> restores a clean instance.</p>
-{_ESTIMATE_SLOPE_HTML}
+{ESTIMATE_SLOPE_HTML}
 
 <h2>Inputs</h2>
-{_table(inputs, ("name", "unit", "meaning"))}
+{html_table(inputs, ("name", "unit", "meaning"))}
 
 <h2>Outputs</h2>
 {default_outputs_table()}

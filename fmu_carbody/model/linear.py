@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["StateSpace"]
+__all__ = ["MODAL_COND_LIMIT", "StateSpace"]
 
 #: Eigenvector bases with a condition number above this are treated as defective: the
 #: frequency response then uses linear solves instead of the modal form.
-_MODAL_COND_LIMIT = 1e8
+MODAL_COND_LIMIT = 1e8
 
 
 def _matrix(name: str, value: ArrayLike, shape: tuple[int | None, int | None]) -> NDArray:
@@ -121,7 +121,7 @@ class StateSpace:
                 self._modal["eig"] = (np.zeros(0, complex), np.zeros((0, 0)), np.zeros((0, 0)))
             else:
                 lam, V = np.linalg.eig(self.A)
-                if np.linalg.cond(V) < _MODAL_COND_LIMIT:
+                if np.linalg.cond(V) < MODAL_COND_LIMIT:
                     self._modal["eig"] = (lam, V, np.linalg.inv(V))
                 else:
                     self._modal["eig"] = (lam, None, None)

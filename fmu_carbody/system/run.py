@@ -194,7 +194,7 @@ def run_fmpy_ssp(
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import Parameter, ParameterSet
 
-    from .ssp import RECORDED, _values
+    from .ssp import RECORDED, ssv_values
 
     for name in outputs:
         if name not in RECORDED:
@@ -206,7 +206,7 @@ def run_fmpy_ssp(
     parameters = ParameterSet(name="package")
     with zipfile.ZipFile(ssp_path) as zf:
         for component, entry in info.bindings.items():
-            for key, value in _values(zf.read(entry), entry).items():
+            for key, value in ssv_values(zf.read(entry), entry).items():
                 parameters.parameters.append(
                     Parameter(name=f"{component}.{key}", type="Real", value=repr(value))
                 )

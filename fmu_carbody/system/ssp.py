@@ -86,6 +86,7 @@ __all__ = [
     "UntrustedControllerError",
     "connections",
     "read_ssp",
+    "ssv_values",
     "validate_ssd",
     "write_ssp",
 ]
@@ -622,7 +623,28 @@ def validate_ssd(ssd: bytes) -> None:
         raise ValueError(f"SystemStructure.ssd does not validate against SSP 1.0: {lines}")
 
 
-def _values(ssv: bytes, where: str) -> dict[str, float | int]:
+def ssv_values(ssv: bytes, where: str) -> dict[str, float | int]:
+    """The parameter values of an SSV file (SSP 1.0 ``ParameterValues``).
+
+    Parameters
+    ----------
+    ssv : bytes
+        The file's content.
+    where : str
+        Its name in errors (e.g. the package and the entry).
+
+    Returns
+    -------
+    dict
+        Parameter name → value: a float for ``ssv:Real`` (``INF`` read as infinity), an int
+        for ``ssv:Integer``.
+
+    Raises
+    ------
+    ValueError
+        Naming ``where`` and the parameter, for XML that is not well-formed or a value that
+        is not a number of its type.
+    """
     try:
         root = fromstring(ssv)
     except ParseError as exc:
@@ -811,7 +833,7 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
                         f"{path}: {entry}: belongs to no component of SystemStructure.ssd "
                         f"(components: {', '.join(f'{c} = {fmus[c]}' for c in fmus)})"
                     )
-            ssv = {c: _values(zf.read(bindings[c]), f"{path}: {bindings[c]}") for c in fmus}
+            ssv = {c: ssv_values(zf.read(bindings[c]), f"{path}: {bindings[c]}") for c in fmus}
             csv = (
                 zf.read(f"resources/{PROFILE_CSV}") if f"resources/{PROFILE_CSV}" in names else None
             )

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from ... import __version__
 from ..documentation import (
-    _CONVENTIONS_ITEMS,
-    _ESTIMATE_SLOPE_HTML,
-    _STYLE,
-    _table,
+    CONVENTIONS_ITEMS,
+    ESTIMATE_SLOPE_HTML,
+    STYLE,
     backends_html,
     default_outputs_table,
     fmpy_example_html,
+    html_table,
     parameter_tables,
 )
 from ..interface import INPUTS
@@ -79,7 +79,7 @@ def render_native_index_html(fmi_version: int) -> str:
         )
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>CarbodyVertical FMU (native, FMI {v})</title>
-<style>{_STYLE}</style></head><body>
+<style>{STYLE}</style></head><body>
 <h1>CarbodyVertical &mdash; native FMI {v} co-simulation FMU</h1>
 <p>Vertical dynamics of a railway vehicle with a flexible carbody (free&ndash;free
 Euler&ndash;Bernoulli beam, 0&ndash;4 bending modes) on two bogies with primary and secondary
@@ -101,7 +101,7 @@ a tool without a matching binary can compile them (C99, e.g. <code>fmpy compile<
 
 <h2>Conventions</h2>
 <ul>
-{_CONVENTIONS_ITEMS}
+{CONVENTIONS_ITEMS}
 </ul>
 
 <h2>Parameters (fixed: set them before exitInitializationMode)</h2>
@@ -113,10 +113,10 @@ frequencies; sensor fractions outside [0, 1]; <code>flex.n_modes</code> outside 
 <code>{fn}ExitInitializationMode</code> return Error with a log message naming the parameter,
 its value and the rule. The instance is then terminated: every doStep returns Error until
 <code>{fn}Reset</code>, which restores a clean instance. {status_calls}</p>
-{_ESTIMATE_SLOPE_HTML}
+{ESTIMATE_SLOPE_HTML}
 
 <h2>Inputs</h2>
-{_table(inputs, ("name", "unit", "meaning"))}
+{html_table(inputs, ("name", "unit", "meaning"))}
 
 <h2>Outputs</h2>
 {default_outputs_table()}

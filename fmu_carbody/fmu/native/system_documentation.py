@@ -7,7 +7,7 @@ from __future__ import annotations
 import html
 
 from ... import __version__
-from ..documentation import _STYLE, _table, range_text
+from ..documentation import STYLE, html_table, range_text
 from . import toolchain
 from .package import NativeVariable
 
@@ -42,12 +42,12 @@ def render_system_index_html(
         ]
         header = ("name", "unit", "default", *(["range"] if ranged else []), "description")
         if rows:
-            groups.append(f"<h2>{html.escape(heading)}</h2>\n" + _table(rows, header))
+            groups.append(f"<h2>{html.escape(heading)}</h2>\n" + html_table(rows, header))
     plats = ", ".join(f"<code>{p.name}</code>" for p in toolchain.platforms(fmi_version))
     v = "2.0" if fmi_version == 2 else "3.0"
     return f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
-<style>{_STYLE}</style></head><body>
+<style>{STYLE}</style></head><body>
 <h1>{html.escape(title)} (FMI {v} co-simulation, native C)</h1>
 {body_html}
 {"".join(groups)}
