@@ -591,3 +591,84 @@ def test_standards_table_and_summary(short_run, tmp_path):
     assert entry["output"] == DEFAULT_OUTPUTS[0]
     assert entry["iso2631"]["a_w_m_s2"] == short_run.comfort(DEFAULT_OUTPUTS[0]).iso2631.a_w
     assert set(entry["analytic"]) == {"a_w_Wb_m_s2", "n_mv"}
+
+
+# ---------------------------------------------------------------------- the speed, checked once
+BAD_SPEEDS = [-5.0, 0.0, float("nan"), float("inf"), True, "fast", None]
+
+
+def _speed_error(bad) -> str:
+    """What a bad ``speed_kmh`` must say: the value and the rule (docs/design.md §1.3)."""
+    if isinstance(bad, bool):
+        return f"speed_kmh = {bad!r}: must be a number (km/h), not a boolean"
+    if not isinstance(bad, float):
+        return f"speed_kmh = {bad!r}: must be a number (km/h)"
+    return f"speed_kmh = {bad!r}: must be positive and finite (km/h)"
+
+
+def _speed_entry_points():
+    """Every public entry point on the host's path that takes ``speed_kmh``, called with it."""
+    from fmu_carbody.cosim import host
+    from fmu_carbody.track import profile as track_profile
+
+    p = VehicleParameters()
+    prof = run_profile(p, SPEED, 2.0, 1e-3, seed=0)
+    t = np.arange(11) * 1e-3
+    return {
+        "simulate": lambda v: simulate("/nonexistent/x.fmu", p, v, 1.0, progress=False),
+        "check_run": lambda v: host.check_run(p, v, 1.0, 1e-3),
+        "profile_period": lambda v: host.profile_period(p, v, 1.0, 1e-3),
+        "run_profile": lambda v: run_profile(p, v, 1.0, 1e-3),
+        "WheelsetRun": lambda v: track_profile.WheelsetRun(p, v),
+        "required_length": lambda v: track_profile.required_length(p, v, 1.0),
+        "check_profile_length": lambda v: track_profile.check_profile_length(p, v, prof, 1.0),
+        "wheelset_inputs": lambda v: track_profile.wheelset_inputs(p, v, prof, t),
+        "resample_for_run": lambda v: track_profile.resample_for_run(prof, v, 1e-3),
+        "wheelset_delays": lambda v: p.wheelset_delays(v),
+    }
+
+
+@pytest.mark.parametrize("bad", BAD_SPEEDS, ids=repr)
+def test_a_bad_speed_is_the_same_clear_error_at_every_entry_point(bad):
+    """The speed is checked once per public entry point, by one validator: each of them,
+    whatever it does after, refuses a bad speed first with the error naming value and rule."""
+    for name, call in _speed_entry_points().items():
+        with pytest.raises(ValueError) as exc:
+            call(bad)
+        assert str(exc.value) == _speed_error(bad), name
+
+
+@pytest.mark.parametrize("track", ["spectrum", "profile"])
+def test_simulate_checks_the_speed_once(fmu, monkeypatch, track):
+    """On simulate's path the speed is checked once, at its entry (issue 19 §2): the phases
+    after it (profile synthesis, its period and length, the wheelset sampling) take the
+    checked value. Counted over every module that calls the validator; the FMU sessions are
+    replaced by no-ops (the run itself is not what is counted)."""
+    import sys
+
+    from fmu_carbody.cosim import host
+    from fmu_carbody.model import parameters
+
+    original = parameters.check_speed_kmh
+    calls = []
+
+    def counting(speed_kmh):
+        calls.append(speed_kmh)
+        return original(speed_kmh)
+
+    for name, module in list(sys.modules.items()):
+        if name.startswith("fmu_carbody") and getattr(module, "check_speed_kmh", None) is original:
+            monkeypatch.setattr(module, "check_speed_kmh", counting)
+    monkeypatch.setattr(host, "_native_session", lambda *args: None)
+    monkeypatch.setattr(host, "_python_session", lambda *args: None)
+    given = "german_high" if track == "spectrum" else run_profile(None, SPEED, 3.0, 1e-3, seed=2)
+    calls.clear()
+    result = simulate(fmu, speed_kmh=SPEED, duration_s=2.0, track=given, progress=False)
+    assert calls == [SPEED]
+    # The inputs are those of the public functions, each checking its own speed.
+    expected = given if track == "profile" else run_profile(None, SPEED, 2.0, 1e-3, seed=0)
+    from fmu_carbody.track import wheelset_inputs
+
+    reference = wheelset_inputs(VehicleParameters(), SPEED, expected, result.time)
+    np.testing.assert_array_equal(result.inputs.z, reference.z)
+    np.testing.assert_array_equal(result.inputs.chord_slope, reference.chord_slope)

@@ -53,11 +53,9 @@ from ..track import (
     TrackProfile,
     TrackSpectrum,
     WheelsetInputs,
-    check_profile_length,
+    WheelsetRun,
     get_spectrum,
-    required_length,
     synthesise_profile,
-    wheelset_inputs,
 )
 from ..track.synthesis import DEFAULT_MAX_FREQUENCY_HZ
 from .control import ControllerFmu
@@ -224,12 +222,21 @@ def check_run(
     ValueError
         Naming the bad value and the rule.
     """
+    return _checked_run(params, speed_kmh, duration_s, step_s, track)[0]
+
+
+def _checked_run(
+    params: VehicleParameters, speed_kmh: float, duration_s: float, step_s: float, track: object
+) -> tuple[int, WheelsetRun]:
+    """:func:`check_run`, returning the steps n and the wheelsets at the checked speed too:
+    :class:`~fmu_carbody.track.profile.WheelsetRun` checks the speed, the one check of it on
+    :func:`simulate`'s path (docs/design.md §1.3)."""
     fmu_parameter_values(params)  # a vehicle the FMU can take
-    check_speed_kmh(speed_kmh)
+    run = WheelsetRun(params, speed_kmh)
     n = _check_duration(duration_s, step_s)
     if isinstance(track, TrackProfile):
-        check_profile_length(params, speed_kmh, track, n * step_s)
-    return n
+        run.check_covers(track, n * step_s)
+    return n, run
 
 
 def profile_period(
@@ -247,8 +254,15 @@ def profile_period(
     V = check_speed_kmh(speed_kmh)
     n = _check_duration(duration_s, step_s)
     t_d = default_transient(params) if transient_s is None else check_transient(transient_s)
-    k0 = analysis_start(t_d, step_s)
-    return V * (n - k0) * step_s if k0 < n else None
+    return _window_period(V, n, step_s, t_d)
+
+
+def _window_period(
+    speed_m_s: float, n_steps: int, step_s: float, transient_s: float
+) -> float | None:
+    """:func:`profile_period` of checked values: V [m/s], n steps of h [s], t_d [s]."""
+    k0 = analysis_start(transient_s, step_s)
+    return speed_m_s * (n_steps - k0) * step_s if k0 < n_steps else None
 
 
 def run_profile(
@@ -272,45 +286,52 @@ def run_profile(
     start-up transient t_d [s] (:func:`~fmu_carbody.cosim.window.default_transient` if None).
     """
     params = VehicleParameters() if params is None else params
-    V = check_speed_kmh(speed_kmh)
+    run = WheelsetRun(params, speed_kmh)
     n = _check_duration(duration_s, step_s)
-    period = profile_period(params, speed_kmh, duration_s, step_s, transient_s=transient_s)
+    t_d = default_transient(params) if transient_s is None else check_transient(transient_s)
+    return _synthesised_profile(run, n, step_s, track, seed, max_frequency_hz, t_d)
+
+
+def _synthesised_profile(
+    run: WheelsetRun,
+    n_steps: int,
+    step_s: float,
+    track: str | TrackSpectrum,
+    seed: int,
+    max_frequency_hz: float,
+    transient_s: float,
+) -> TrackProfile:
+    """:func:`run_profile` of checked values (the speed checked in ``run``, n steps of h [s],
+    t_d [s]): none is checked again."""
+    V = run.metres_per_second
     f_max = min(float(max_frequency_hz), 0.25 / step_s)
     return synthesise_profile(
         track,
-        required_length(params, speed_kmh, n * step_s),
+        run.required_length(n_steps * step_s),
         seed=seed,
         shortest_wavelength=V / f_max,
-        period=period,
+        period=_window_period(V, n_steps, step_s, transient_s),
     )
 
 
 def _track_inputs(
     track: str | TrackSpectrum | TrackProfile,
-    params: VehicleParameters,
-    speed_kmh: float,
+    run: WheelsetRun,
     t: NDArray[np.float64],
     seed: int,
     step_s: float,
     max_frequency_hz: float,
     transient_s: float | None,
 ) -> tuple[WheelsetInputs, TrackSpectrum | None, str, int | None]:
+    """The wheelset inputs of :func:`simulate`'s run, its arguments checked at its entry
+    (:func:`_checked_run`): none is checked again."""
     if isinstance(track, TrackProfile):
-        return wheelset_inputs(params, speed_kmh, track, t), None, track.source, None
+        return run.inputs(track, t), None, track.source, None
     spectrum = get_spectrum(track)
-    duration = (t.size - 1) * step_s
-    profile = run_profile(
-        params,
-        speed_kmh,
-        duration,
-        step_s,
-        spectrum,
-        seed,
-        max_frequency_hz,
-        transient_s=transient_s,
-    )
+    t_d = default_transient(run.params) if transient_s is None else transient_s
+    profile = _synthesised_profile(run, t.size - 1, step_s, spectrum, seed, max_frequency_hz, t_d)
     name = spectrum.name or type(spectrum).__name__
-    return wheelset_inputs(params, speed_kmh, profile, t), spectrum, name, seed
+    return run.inputs(profile, t), spectrum, name, seed
 
 
 def check_fmu(fmu_path: str | Path) -> Any:
@@ -522,7 +543,7 @@ def simulate(
     params = VehicleParameters() if params is None else params
     if not isinstance(params, VehicleParameters):
         raise TypeError(f"params must be a VehicleParameters, got {type(params).__name__}")
-    n_steps = check_run(params, speed_kmh, duration_s, step_s, track)
+    n_steps, run = _checked_run(params, speed_kmh, duration_s, step_s, track)
     if transient_s is not None:
         transient_s = check_transient(transient_s)
     if backend is not None:
@@ -544,7 +565,7 @@ def simulate(
     ran = choose_loop(loop, path, controller)
     t = np.arange(n_steps + 1) * step_s
     inputs, spectrum, track_name, used_seed = _track_inputs(
-        track, params, speed_kmh, t, seed, step_s, max_frequency_hz, transient_s
+        track, run, t, seed, step_s, max_frequency_hz, transient_s
     )
 
     vrs, variables = _value_references(md)

@@ -40,6 +40,7 @@ __all__ = [
     "PROFILE_UNITS",
     "TrackProfile",
     "WheelsetInputs",
+    "WheelsetRun",
     "band_limit",
     "check_profile_length",
     "detrend",
@@ -208,6 +209,115 @@ def _offsets(params: VehicleParameters) -> tuple[float, float, float, float]:
     return tuple(xj - x[0] for xj in x)  # type: ignore[return-value]
 
 
+@dataclass(frozen=True)
+class WheelsetRun:
+    """The four wheelsets of a vehicle running at a speed: the speed checked once, here.
+
+    :func:`required_length`, :func:`check_profile_length` and :func:`wheelset_inputs` are
+    this object's methods for one call; a caller that makes several (the host's run) builds
+    it once at its entry, so that its speed is checked once (docs/design.md §1.3).
+
+    Parameters
+    ----------
+    params : VehicleParameters
+        Vehicle (wheelset positions, docs/design.md §2.1).
+    speed_kmh : float
+        V [km/h], positive and finite (ValueError naming it otherwise).
+
+    Attributes
+    ----------
+    offsets : tuple of float
+        d_j = x_wj − x_w1 [m], wheelset 1 (leading) first.
+    """
+
+    params: VehicleParameters
+    speed_kmh: float
+    offsets: tuple[float, float, float, float] = field(init=False)
+    _speed_m_s: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_speed_m_s", check_speed_kmh(self.speed_kmh))
+        object.__setattr__(self, "offsets", _offsets(self.params))
+
+    @property
+    def metres_per_second(self) -> float:
+        """V [m/s]."""
+        return self._speed_m_s
+
+    def required_length(self, duration_s: float) -> float:
+        """Profile length [m] a run of ``duration_s`` [s] needs: V T for the leading wheelset
+        plus d₄ behind it."""
+        duration = float(duration_s)
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise ValueError(f"duration_s = {duration_s!r}: must be a positive finite time in s")
+        return self._speed_m_s * duration + self.offsets[-1]
+
+    def check_covers(self, profile: TrackProfile, duration_s: float) -> None:
+        """Check that ``profile`` is long enough for a run of ``duration_s`` [s].
+
+        Raises
+        ------
+        ValueError
+            If it is shorter than :meth:`required_length`, naming its source and last line.
+        """
+        duration = float(duration_s)
+        d4 = self.offsets[-1]
+        needed = profile.start + d4 + self._speed_m_s * duration
+        if needed > profile.end * (1 + 1e-12) + 1e-9:
+            where = f", line {profile.last_line}" if profile.last_line is not None else ""
+            raise ValueError(
+                f"{profile.source}{where}: profile shorter than the run: it ends at "
+                f"s = {profile.end:.6g} m but {duration:.6g} s at {float(self.speed_kmh):.6g} "
+                f"km/h from s = {profile.start:.6g} m need s up to {needed:.6g} m "
+                f"(V T + wheelset spacing {d4:.6g} m)"
+            )
+
+    def inputs(self, profile: TrackProfile, time_s: ArrayLike) -> WheelsetInputs:
+        """Sample ``profile`` at the four wheelsets at the times ``time_s`` (exact delays).
+
+        Parameters
+        ----------
+        profile : TrackProfile
+            The track.
+        time_s : array_like, shape (n + 1,)
+            Strictly increasing communication times t_k [s] starting at 0.
+
+        Returns
+        -------
+        WheelsetInputs
+
+        Raises
+        ------
+        ValueError
+            If the profile is shorter than the run, naming its source and last line.
+        """
+        V = self._speed_m_s
+        t = np.asarray(time_s, dtype=float)
+        if t.ndim != 1 or t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
+            raise ValueError(
+                "time_s must be a strictly increasing 1-D array of ≥ 2 times from t = 0"
+            )
+        self.check_covers(profile, float(t[-1]))
+        d = np.asarray(self.offsets)
+        s1_0 = profile.start + d[-1]
+        s = s1_0 + V * t[:, None] - d[None, :]
+        z = profile(s)
+        vel = V * profile.gradient(s)
+        chord = np.empty_like(z)
+        chord[:-1] = np.diff(z, axis=0) / np.diff(t)[:, None]
+        chord[-1] = vel[-1]
+        return WheelsetInputs(
+            time=t,
+            z=z,
+            velocity=vel,
+            chord_slope=chord,
+            speed_kmh=float(self.speed_kmh),
+            offsets=tuple(float(x) for x in d),  # type: ignore[arg-type]
+            start=float(s1_0),
+            source=profile.source,
+        )
+
+
 def required_length(params: VehicleParameters, speed_kmh: float, duration_s: float) -> float:
     """Profile length [m] a run needs: V T for the leading wheelset plus d₄ behind it.
 
@@ -220,11 +330,7 @@ def required_length(params: VehicleParameters, speed_kmh: float, duration_s: flo
     duration_s : float
         T [s].
     """
-    speed = check_speed_kmh(speed_kmh)
-    duration = float(duration_s)
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration_s = {duration_s!r}: must be a positive finite time in s")
-    return speed * duration + _offsets(params)[-1]
+    return WheelsetRun(params, speed_kmh).required_length(duration_s)
 
 
 def check_profile_length(
@@ -238,18 +344,7 @@ def check_profile_length(
     ValueError
         If it is shorter than :func:`required_length`, naming its source and last line.
     """
-    V = check_speed_kmh(speed_kmh)
-    duration = float(duration_s)
-    d4 = _offsets(params)[-1]
-    needed = profile.start + d4 + V * duration
-    if needed > profile.end * (1 + 1e-12) + 1e-9:
-        where = f", line {profile.last_line}" if profile.last_line is not None else ""
-        raise ValueError(
-            f"{profile.source}{where}: profile shorter than the run: it ends at "
-            f"s = {profile.end:.6g} m but {duration:.6g} s at {float(speed_kmh):.6g} km/h from "
-            f"s = {profile.start:.6g} m need s up to {needed:.6g} m "
-            f"(V T + wheelset spacing {d4:.6g} m)"
-        )
+    WheelsetRun(params, speed_kmh).check_covers(profile, duration_s)
 
 
 def wheelset_inputs(
@@ -280,29 +375,7 @@ def wheelset_inputs(
     ValueError
         If the profile is shorter than the run, naming its source and last line.
     """
-    V = check_speed_kmh(speed_kmh)
-    t = np.asarray(time_s, dtype=float)
-    if t.ndim != 1 or t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
-        raise ValueError("time_s must be a strictly increasing 1-D array of ≥ 2 times from t = 0")
-    check_profile_length(params, speed_kmh, profile, float(t[-1]))
-    d = np.asarray(_offsets(params))
-    s1_0 = profile.start + d[-1]
-    s = s1_0 + V * t[:, None] - d[None, :]
-    z = profile(s)
-    vel = V * profile.gradient(s)
-    chord = np.empty_like(z)
-    chord[:-1] = np.diff(z, axis=0) / np.diff(t)[:, None]
-    chord[-1] = vel[-1]
-    return WheelsetInputs(
-        time=t,
-        z=z,
-        velocity=vel,
-        chord_slope=chord,
-        speed_kmh=float(speed_kmh),
-        offsets=tuple(float(x) for x in d),  # type: ignore[arg-type]
-        start=float(s1_0),
-        source=profile.source,
-    )
+    return WheelsetRun(params, speed_kmh).inputs(profile, time_s)
 
 
 def _number(cell: str) -> float | None:
