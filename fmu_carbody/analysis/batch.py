@@ -245,22 +245,38 @@ def quadrature_grids(
     count = poles.shape[0]
     fd = np.abs(poles.imag) / (2 * np.pi)
     f_hi = np.clip(3.0 * fd.max(axis=1, initial=0.0), _F_HI_MIN, _F_HI_MAX)
-    # 1. Light poles s = f_d + j hw [Hz] (NaN where a row has fewer).
+    f0, hw2 = _light_poles(poles)
+    edges = _walk_edges(f0, hw2, _kinks(kinks_hz, count, f_hi), f_hi)
+    return _layout(count, f_hi, *_panel_nodes(edges, tau))
+
+
+def _light_poles(poles: NDArray[np.complex128]) -> tuple[NDArray, NDArray]:
+    """Step 1: f_d [Hz] and hw² [Hz²] of each row's light poles s = f_d + j hw (Im λ > 0,
+    hw < 0.6 f_d), NaN where a row has fewer."""
     f0, hw = poles.imag / (2 * np.pi), -poles.real / (2 * np.pi)
     light = (poles.imag > 0) & (hw < _LIGHT * f0)
     order = np.argsort(~light, axis=1, kind="stable")[:, : int(light.sum(axis=1).max())]
     keep = np.take_along_axis(light, order, axis=1)
     f0 = np.where(keep, np.take_along_axis(f0, order, axis=1), np.nan)
     hw2 = np.where(keep, np.take_along_axis(hw, order, axis=1) ** 2, np.nan)
-    # Kinks strictly between f_lo and f_hi (inf where a row has fewer).
+    return f0, hw2
+
+
+def _kinks(kinks_hz, count: int, f_hi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each row's spectrum kinks [Hz] strictly between f_lo and f_hi (inf where fewer)."""
     kinks = np.full((count, 0), np.inf) if kinks_hz is None else np.asarray(kinks_hz, dtype=float)
     kinks = kinks.reshape(count, -1).copy()
     kinks[~((kinks > _F_LO) & (kinks < f_hi[:, None]))] = np.inf
-    # 2. The greedy walk: from each edge a the farthest b allowed (Notes). A finished row
-    # stays at f_hi, so every step is the same arithmetic on all rows.
+    return kinks
+
+
+def _walk_edges(f0, hw2, kinks, f_hi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Step 2, the greedy walk: from each edge a the farthest b allowed (Notes of
+    :func:`quadrature_grids`). A finished row stays at f_hi, so every step is the same
+    arithmetic on all rows; the edges, shape (N, steps + 1)."""
     c1 = 2.0 * _ELLIPSE / (_ELLIPSE**2 - 1.0)
     c2 = 2.0 / (_ELLIPSE**2 - 1.0)
-    a = np.full(count, _F_LO)
+    a = np.full(f_hi.size, _F_LO)
     edges = [a]
     while (a < f_hi).any():
         x = f0 - a[:, None]
@@ -274,11 +290,16 @@ def quadrature_grids(
             b = np.minimum(b, np.where(kinks > a[:, None], kinks, np.inf).min(axis=1))
         a = b
         edges.append(a)
-    edges = np.stack(edges, axis=1)
+    return np.stack(edges, axis=1)
+
+
+def _panel_nodes(edges: NDArray[np.float64], tau: NDArray[np.float64]):
+    """Step 3: the cheapest rule per panel, order o on m equal sub-panels of ≤ P_o periods
+    each; every node's row, the centre and half-width of its sub-panel [Hz] and its index
+    in the concatenated Gauss–Legendre tables."""
     is_panel = edges[:, 1:] > edges[:, :-1]
     pid = np.nonzero(is_panel)[0]
     a, b = edges[:, :-1][is_panel], edges[:, 1:][is_panel]
-    # 3. The cheapest rule per panel: order o on m equal sub-panels of ≤ P_o periods each.
     m = np.maximum(1, np.ceil((b - a)[:, None] * tau[pid, None] / _PERIODS)).astype(np.intp)
     rule = np.argmin(m * _ORDERS, axis=1)  # the first minimum: the lowest order on a tie
     m = m[np.arange(rule.size), rule]
@@ -292,8 +313,12 @@ def quadrature_grids(
     table = np.repeat(_GL_OFFSET[sub_rule], n_nodes) + j
     mid, half = np.repeat((lo + hi) / 2, n_nodes), np.repeat((hi - lo) / 2, n_nodes)
     node_pid = np.repeat(np.repeat(pid, m), n_nodes)
-    # 4. Rows: the [0, f_lo] panel, the mapped tail f = f_hi/u, the panels, zero padding (so
-    # that the columns a group of rows needs are a leading slice).
+    return node_pid, mid, half, table
+
+
+def _layout(count, f_hi, node_pid, mid, half, table) -> tuple[NDArray, NDArray]:
+    """Step 4, the rows: the [0, f_lo] panel, the mapped tail f = f_hi/u, the panels, zero
+    padding (so that the columns a group of rows needs are a leading slice)."""
     n0, w0 = _gauss8(np.array([0.0, _F_LO]))
     u, wu = _gauss8(np.linspace(0.0, 1.0, _TAIL_PANELS + 1))
     head = n0.size + u.size

@@ -277,46 +277,12 @@ def export_controller(
         CarbodyVertical output, a bad name, or a controller that does not return two finite
         forces for zero inputs at t = 0.
     """
-    from pythonfmu.builder import FmuBuilder
-
     if not callable(controller):
         raise ValueError(f"controller = {controller!r}: must be callable (t, outputs) -> (F1, F2)")
     name = _check_name(name)
-    if inputs is None:
-        inputs = tuple(getattr(controller, "required_outputs", ()))
-    if isinstance(inputs, str):
-        inputs = (inputs,)
-    inputs = tuple(dict.fromkeys(inputs))
-    units = {o.name: o.unit for o in _outputs()}
-    if not inputs:
-        raise ValueError(
-            "inputs: name the CarbodyVertical outputs the controller reads (it has no "
-            "required_outputs attribute)"
-        )
-    for item in inputs:
-        if item not in units:
-            raise ValueError(
-                f"inputs: {item!r} is not a CarbodyVertical output; choose from {', '.join(units)}"
-            )
-    try:
-        blob = pickle.dumps(controller)
-        pickle.loads(blob)
-    except Exception as exc:
-        raise ValueError(
-            f"controller = {controller!r}: cannot be pickled ({type(exc).__name__}: {exc}); "
-            "define it at module level in an importable module"
-        ) from None
-    try:
-        forces = controller(0.0, dict.fromkeys(inputs, 0.0))
-        f1, f2 = (float(f) for f in forces)
-        ok = math.isfinite(f1) and math.isfinite(f2)
-    except Exception as exc:
-        raise ValueError(
-            f"controller = {controller!r}: calling it at t = 0 with zero inputs "
-            f"{list(inputs)} failed ({type(exc).__name__}: {exc}); it must return (F1, F2) in N"
-        ) from None
-    if not ok:
-        raise ValueError(f"controller = {controller!r}: returned non-finite forces at t = 0")
+    inputs, units = _checked_inputs(controller, inputs)
+    blob = _pickled(controller)
+    _check_forces_at_rest(controller, inputs)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OSError(f"out_dir = {str(out)!r}: exists and is not a directory")
@@ -333,6 +299,69 @@ def export_controller(
         )
         + script_module_patch()
     )
+    files = _built_files(name, script_text, blob)
+    target = out / f"{name}.fmu"
+    with atomic_write(target, "wb") as dst:
+        write_zip(dst, files)  # the same controller, the same bytes (docs/design.md §9.2)
+    return target
+
+
+def _checked_inputs(controller, inputs) -> tuple[tuple[str, ...], dict[str, str]]:
+    """The FMU's inputs (``inputs``, or the controller's ``required_outputs``), each a
+    CarbodyVertical output, and the units of every such output."""
+    if inputs is None:
+        inputs = tuple(getattr(controller, "required_outputs", ()))
+    if isinstance(inputs, str):
+        inputs = (inputs,)
+    inputs = tuple(dict.fromkeys(inputs))
+    units = {o.name: o.unit for o in _outputs()}
+    if not inputs:
+        raise ValueError(
+            "inputs: name the CarbodyVertical outputs the controller reads (it has no "
+            "required_outputs attribute)"
+        )
+    for item in inputs:
+        if item not in units:
+            raise ValueError(
+                f"inputs: {item!r} is not a CarbodyVertical output; choose from {', '.join(units)}"
+            )
+    return inputs, units
+
+
+def _pickled(controller) -> bytes:
+    """The controller pickled, and unpickled once here to prove it travels."""
+    try:
+        blob = pickle.dumps(controller)
+        pickle.loads(blob)
+    except Exception as exc:
+        raise ValueError(
+            f"controller = {controller!r}: cannot be pickled ({type(exc).__name__}: {exc}); "
+            "define it at module level in an importable module"
+        ) from None
+    return blob
+
+
+def _check_forces_at_rest(controller, inputs: tuple[str, ...]) -> None:
+    """The controller returns two finite forces [N] for zero inputs at t = 0."""
+    try:
+        forces = controller(0.0, dict.fromkeys(inputs, 0.0))
+        f1, f2 = (float(f) for f in forces)
+        ok = math.isfinite(f1) and math.isfinite(f2)
+    except Exception as exc:
+        raise ValueError(
+            f"controller = {controller!r}: calling it at t = 0 with zero inputs "
+            f"{list(inputs)} failed ({type(exc).__name__}: {exc}); it must return (F1, F2) in N"
+        ) from None
+    if not ok:
+        raise ValueError(f"controller = {controller!r}: returned non-finite forces at t = 0")
+
+
+def _built_files(name: str, script_text: str, blob: bytes) -> dict[str, bytes]:
+    """pythonfmu's build of the script and the pickle in a temporary folder, its archive's
+    members made reproducible (docs/design.md §9.2); ``sys.path`` and the modules the build
+    imported are restored."""
+    from pythonfmu.builder import FmuBuilder
+
     with tempfile.TemporaryDirectory(prefix="fmu_carbody_controller_") as tmp:
         root = Path(tmp)
         script = root / f"{name}.py"
@@ -353,8 +382,4 @@ def export_controller(
                     with contextlib.suppress(KeyError):
                         del sys.modules[module]
         with zipfile.ZipFile(built) as zf:
-            files = reproducible_pythonfmu({i.filename: zf.read(i) for i in zf.infolist()})
-        target = out / f"{name}.fmu"
-        with atomic_write(target, "wb") as dst:
-            write_zip(dst, files)  # the same controller, the same bytes (docs/design.md §9.2)
-    return target
+            return reproducible_pythonfmu({i.filename: zf.read(i) for i in zf.infolist()})

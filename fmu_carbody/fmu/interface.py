@@ -444,6 +444,12 @@ def output_maps(vehicle: VerticalVehicle, sensors: Sequence[float]) -> list[Outp
     sensors : sequence of 3 float
         Sensor positions [m from the leading end].
     """
+    return [*_carbody_outputs(vehicle, sensors), *_bogie_and_suspension_outputs(vehicle)]
+
+
+def _carbody_outputs(vehicle: VerticalVehicle, sensors: Sequence[float]) -> list[OutputMap]:
+    """The carbody's accelerations (fixed points and sensors), bounce, pitch, modal
+    coordinates and the bogies' displacements: the first outputs of :func:`output_maps`."""
     p = vehicle.params
     n, N = vehicle.n_modes, vehicle.n_dof
     l1, l2 = p.bogie_positions
@@ -491,6 +497,14 @@ def output_maps(vehicle: VerticalVehicle, sensors: Sequence[float]) -> list[Outp
         ],
         vehicle.displacement_rows(coords[i1 : i1 + 4]),
     )
+    return out
+
+
+def _bogie_and_suspension_outputs(vehicle: VerticalVehicle) -> list[OutputMap]:
+    """The bogies' accelerations, the carbody's velocities above them and the secondary
+    suspension's deflections and rates: the last outputs of :func:`output_maps`."""
+    l1, l2 = vehicle.params.bogie_positions
+    out: list[OutputMap] = []
     out += _rows(
         [
             ("bogie1.acc", "m/s2", "vertical acceleration of the bogie 1 centre"),

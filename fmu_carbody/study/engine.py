@@ -531,8 +531,6 @@ def map_points(
         If ``out_dir`` holds another job, or ``fn`` cannot be fingerprinted (give
         ``fingerprint``).
     """
-    from tqdm import tqdm
-
     log = log or (lambda msg: print(msg, flush=True))
     out = Path(out_dir)
     points = list(points)
@@ -545,15 +543,52 @@ def map_points(
     _open_folder(out, fp, total, manifest or {}, log)
     if before is not None:
         before()
+    done, errors, retried = _resume_state(out, total, retry_failed)
+    summary = RunSummary(
+        out_dir=out, total=total, skipped=len(done & set(range(total))), retried=retried
+    )
+    todo = [i for i in range(total) if i not in done]
+    chunks = _chunks(todo, batched, chunk_size, workers)
+    run = _Recorder(out, points, columns, summary, errors, total - len(todo), progress)
+    try:
+        if not chunks:
+            pass
+        elif scheduler == SERIAL:
+            run.start()
+            for ids in chunks:
+                run.record(_run_task(fn, batched, ids, [points[i] for i in ids]))
+        else:
+            _run_on_cluster(
+                fn, batched, chunks, points, scheduler, workers, log, run.start, run.record, summary
+            )
+    except KeyboardInterrupt:
+        summary.interrupted = True
+        raise
+    finally:
+        run.finish()
+    if summary.complete:
+        export_csv(out)
+    return summary
+
+
+def _resume_state(
+    out: Path, total: int, retry_failed: bool
+) -> tuple[set[int], dict[int, str], list[int]]:
+    """What the folder already holds: the points done, their recorded failures (point →
+    error) and, with ``retry_failed``, the failed points forgotten to be evaluated again."""
     for stale in (out / PARTS).glob(".part-*.tmp"):  # left by a killed writer
         with contextlib.suppress(OSError):
             stale.unlink()
     done, errors = _done_points(out)
     retried = _forget_failures(out, done, errors, total) if retry_failed else []
-    summary = RunSummary(
-        out_dir=out, total=total, skipped=len(done & set(range(total))), retried=retried
-    )
-    todo = [i for i in range(total) if i not in done]
+    return done, errors, retried
+
+
+def _chunks(
+    todo: list[int], batched: bool, chunk_size: int | None, workers: int | None
+) -> list[list[int]]:
+    """The tasks: one point each, or (batched) ``chunk_size`` points, by default about four
+    tasks per worker of 10 to 1000 points."""
     n_workers = workers or (os.cpu_count() or 1)
     if not batched:
         size = 1
@@ -561,65 +596,60 @@ def map_points(
         size = int(chunk_size)
     else:
         size = min(1000, max(10, -(-len(todo) // (4 * n_workers)) if todo else 1))
-    chunks = [todo[k : k + size] for k in range(0, len(todo), size)]
-    disable = None if progress is None else not progress
-    clock = {"started": time.perf_counter()}
-    bars: list[Any] = []
+    return [todo[k : k + size] for k in range(0, len(todo), size)]
 
-    def start() -> None:
+
+class _Recorder:
+    """The state of one :func:`map_points` run: it writes each task's results as a part,
+    keeps the failures, the progress bar and the clock, and writes ``summary.json`` at the
+    end (:meth:`finish`, also after an interrupt)."""
+
+    def __init__(self, out, points, columns, summary, errors, initial, progress) -> None:
+        self.out, self.points, self.columns = out, points, columns
+        self.summary, self.errors, self.initial = summary, errors, initial
+        self.disable = None if progress is None else not progress
+        self.started = time.perf_counter()
+        self.bar: Any = None
+        self.evaluated: set[int] = set()
+
+    def start(self) -> None:
         """Evaluation begins (the cluster is up): the bar appears and the clock starts."""
-        clock["started"] = time.perf_counter()
-        bars.append(
-            tqdm(
-                total=total,
-                initial=total - len(todo),
-                unit="pt",
-                disable=disable,
-                leave=False,
-                desc="study",
-            )
+        from tqdm import tqdm
+
+        self.started = time.perf_counter()
+        self.bar = tqdm(
+            total=self.summary.total,
+            initial=self.initial,
+            unit="pt",
+            disable=self.disable,
+            leave=False,
+            desc="study",
         )
 
-    evaluated: set[int] = set()
-
-    def record(results) -> None:
-        _write_part(out, results, points, columns)
-        evaluated.update(i for i, _ in results)
+    def record(self, results) -> None:
+        """Write one task's ``[(point, result), ...]`` as a part and count it."""
+        _write_part(self.out, results, self.points, self.columns)
+        self.evaluated.update(i for i, _ in results)
         for i, r in results:
             if isinstance(r, PointFailure):
-                errors[i] = r.error
-        summary.computed += len(results)
-        bars[0].update(len(results))
+                self.errors[i] = r.error
+        self.summary.computed += len(results)
+        self.bar.update(len(results))
 
-    try:
-        if not chunks:
-            pass
-        elif scheduler == SERIAL:
-            start()
-            for ids in chunks:
-                record(_run_task(fn, batched, ids, [points[i] for i in ids]))
-        else:
-            _run_on_cluster(
-                fn, batched, chunks, points, scheduler, workers, log, start, record, summary
-            )
-    except KeyboardInterrupt:
-        summary.interrupted = True
-        raise
-    finally:
-        for bar in bars:
-            bar.close()
-        summary.seconds = time.perf_counter() - clock["started"]
+    def finish(self) -> None:
+        """Close the bar, complete the summary and write ``summary.json``."""
+        if self.bar is not None:
+            self.bar.close()
+        summary, errors, retried = self.summary, self.errors, self.summary.retried
+        summary.seconds = time.perf_counter() - self.started
         summary.failed = len(errors)
         summary.errors = sorted(errors.items())[:_SHOWN_ERRORS]
-        summary.recovered = [i for i in retried if i in evaluated and i not in errors]
+        summary.recovered = [i for i in retried if i in self.evaluated and i not in errors]
         summary.failed_again = [i for i in retried if i in errors]
         doc = {k: v for k, v in summary.__dict__.items() if k != "out_dir"}
         doc["complete"] = summary.complete
-        with contextlib.suppress(OSError), atomic_write(out / "summary.json") as fh:
+        with contextlib.suppress(OSError), atomic_write(self.out / "summary.json") as fh:
             json.dump(doc, fh, indent=2, default=str)
-    if summary.complete:
-        export_csv(out)
-    return summary
 
 
 def _run_on_cluster(fn, batched, chunks, points, scheduler, workers, log, start, record, summary):

@@ -265,6 +265,39 @@ def parse_spec(
     if not isinstance(study, Mapping):
         raise _fail(source, "study", "must be a table [study]")
     _unknown(source, "study", study, _STUDY_KEYS)
+    settings = _study_settings(source, study)
+    kind, design = settings["kind"], settings["design"]
+    indices, pos = _indices_and_positions(source, study, kind)
+    cosim: dict[str, Any] = {}
+    if kind == "cosim":
+        cosim = _parse_cosim(source, data.get("cosim", {}))
+    elif "cosim" in data:
+        raise _fail(source, "cosim", "the [cosim] table belongs to kind = 'cosim' studies")
+    base_table = data.get("base", {})
+    if not isinstance(base_table, Mapping):
+        raise _fail(source, "base", "must be a table [base]")
+    base, fixed = _parse_base(source, base_table, kind, root)
+    factors = _parse_factors(source, data.get("factors", {}), base_table, fixed, design, kind, root)
+    points, blocks = designs.build(design, factors, settings["samples"], settings["seed"])
+    spec = StudySpec(
+        **settings,
+        factors=factors,
+        positions=pos,
+        indices=indices,
+        base=base,
+        fixed=fixed,
+        cosim=cosim,
+        source=source,
+        points=tuple(points),
+        blocks=tuple(blocks),
+    )
+    _check_points(spec)
+    return spec
+
+
+def _study_settings(source: str, study: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``[study]`` table's kind, method, design, samples, seed, chunk size and name,
+    checked, as :class:`StudySpec` fields."""
     kind = study.get("kind", "analytic")
     if kind not in KINDS:
         raise _fail(source, "study.kind", f"{kind!r}: choose one of {', '.join(KINDS)}")
@@ -276,26 +309,47 @@ def parse_spec(
     design = study.get("design", "grid")
     if design not in DESIGNS:
         raise _fail(source, "study.design", f"{design!r}: choose one of {', '.join(DESIGNS)}")
-    samples = study.get("samples")
-    if design == "grid":
-        if samples is not None:
-            raise _fail(source, "study.samples", "a grid has no samples: its size is the product")
-    else:
-        if samples is None:
-            raise _fail(source, "study.samples", f"design {design!r} needs the number of samples")
-        samples = _integer(source, "study.samples", samples, 2 if design == "sobol" else 1)
-        if design == "sobol" and samples & (samples - 1):
-            raise _fail(
-                source,
-                "study.samples",
-                f"{samples}: Sobol (Saltelli) sampling needs a power of 2 base samples",
-            )
+    samples = _design_samples(source, design, study.get("samples"))
     seed = _integer(source, "study.seed", study.get("seed", 0), 0)
     chunk = _integer(source, "study.chunk_size", study.get("chunk_size", DEFAULT_CHUNK), 1)
     name = study.get("name", Path(source).stem)
     if not isinstance(name, str):
         raise _fail(source, "study.name", f"{name!r} must be a string")
+    return dict(
+        name=name,
+        kind=kind,
+        method=method,
+        design=design,
+        samples=samples,
+        seed=seed,
+        chunk_size=chunk,
+    )
 
+
+def _design_samples(source: str, design: str, samples: Any) -> int | None:
+    """``study.samples``: none for a grid (its size is the product), else the number of
+    samples (Sobol: a power of 2 of base samples)."""
+    if design == "grid":
+        if samples is not None:
+            raise _fail(source, "study.samples", "a grid has no samples: its size is the product")
+        return None
+    if samples is None:
+        raise _fail(source, "study.samples", f"design {design!r} needs the number of samples")
+    samples = _integer(source, "study.samples", samples, 2 if design == "sobol" else 1)
+    if design == "sobol" and samples & (samples - 1):
+        raise _fail(
+            source,
+            "study.samples",
+            f"{samples}: Sobol (Saltelli) sampling needs a power of 2 base samples",
+        )
+    return samples
+
+
+def _indices_and_positions(
+    source: str, study: Mapping[str, Any], kind: str
+) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    """``study.indices`` (of the study's kind) and ``study.positions`` [m] (a cosim study:
+    at most the FMU's 3 sensors)."""
     allowed = ANALYTIC_INDICES if kind == "analytic" else COSIM_INDICES
     indices = study.get("indices", ["sperling"])
     if not isinstance(indices, list) or not indices:
@@ -317,19 +371,12 @@ def parse_spec(
             "study.positions",
             f"{len(pos)} positions: a cosim study records at most 3 (the FMU's sensors)",
         )
+    return tuple(indices), pos
 
-    cosim: dict[str, Any] = {}
-    if kind == "cosim":
-        cosim = _parse_cosim(source, data.get("cosim", {}))
-    elif "cosim" in data:
-        raise _fail(source, "cosim", "the [cosim] table belongs to kind = 'cosim' studies")
 
-    base_table = data.get("base", {})
-    if not isinstance(base_table, Mapping):
-        raise _fail(source, "base", "must be a table [base]")
-    base, fixed = _parse_base(source, base_table, kind, root)
-
-    factor_table = data.get("factors", {})
+def _parse_factors(source, factor_table, base_table, fixed, design, kind, root) -> tuple:
+    """The ``[factors.NAME]`` tables: each checked (:func:`_parse_factor`), none also set in
+    ``[base]``, all numeric for a Sobol design."""
     if not isinstance(factor_table, Mapping) or not factor_table:
         raise _fail(source, "factors", "needs at least one factor table [factors.NAME]")
     factors = tuple(
@@ -346,28 +393,7 @@ def parse_spec(
                     f"factors.{f.name}",
                     "Sobol indices need numeric factors (a choice of names has no variance)",
                 )
-
-    points, blocks = designs.build(design, factors, samples, seed)
-    spec = StudySpec(
-        name=name,
-        kind=kind,
-        method=method,
-        design=design,
-        factors=factors,
-        positions=pos,
-        indices=tuple(indices),
-        base=base,
-        fixed=fixed,
-        samples=samples,
-        seed=seed,
-        chunk_size=chunk,
-        cosim=cosim,
-        source=source,
-        points=tuple(points),
-        blocks=tuple(blocks),
-    )
-    _check_points(spec)
-    return spec
+    return factors
 
 
 def _parse_cosim(source: str, table: Any) -> dict[str, Any]:
@@ -464,6 +490,7 @@ def _check_value(source: str, key: str, name: str, value: Any, kind: str, root) 
 
 
 def _parse_factor(source, name, table, design, kind, root) -> Factor:
+    """One ``[factors.NAME]`` table: a list of values, a grid range, or a distribution."""
     key = f"factors.{name}"
     if name not in _VEHICLE_FIELDS and name not in SPECIAL_FACTORS:
         valid = ", ".join((*SPECIAL_FACTORS, *_VEHICLE_FIELDS))
@@ -482,66 +509,15 @@ def _parse_factor(source, name, table, design, kind, root) -> Factor:
     if len(given) != 1:
         raise _fail(source, key, "give exactly one of values, range or distribution")
     if "values" in table:
-        values = table["values"]
-        if not isinstance(values, list) or not values:
-            raise _fail(source, f"{key}.values", "must be a non-empty list")
-        checked = tuple(_check_value(source, f"{key}.values", name, v, kind, root) for v in values)
-        if len(set(checked)) != len(checked):
-            raise _fail(source, f"{key}.values", f"{values!r} repeats a value")
-        for extra in ("count", "scale", "mean", "std", "sigma"):
-            if extra in table:
-                raise _fail(source, f"{key}.{extra}", "does not apply to a list of values")
-        return Factor(name=name, values=checked)
+        return _listed_factor(source, key, name, table, kind, root)
     if name in ("track", "profile", "seed"):
         raise _fail(source, key, f"the {name} factor takes a list: values = [...]")
     scale = table.get("scale", "linear")
     if scale not in ("linear", "log"):
         raise _fail(source, f"{key}.scale", f"{scale!r}: choose linear or log")
-    low = high = None
-    if "range" in table:
-        rng = table["range"]
-        if not (isinstance(rng, list) and len(rng) == 2):
-            raise _fail(source, f"{key}.range", f"{rng!r} must be [low, high]")
-        low, high = (_number(source, f"{key}.range", v) for v in rng)
-        if not low < high:
-            raise _fail(source, f"{key}.range", f"[{low:g}, {high:g}] is empty: need low < high")
-        if scale == "log" and low <= 0:
-            raise _fail(source, f"{key}.range", "a log scale needs low > 0")
+    low, high = _factor_range(source, key, table, scale)
     if "distribution" in table:
-        if design == "grid":
-            raise _fail(
-                source, key, "a grid needs values or a range with a count, not a distribution"
-            )
-        dist = table["distribution"]
-        if dist not in _DISTRIBUTIONS:
-            raise _fail(
-                source,
-                f"{key}.distribution",
-                f"{dist!r}: choose one of {', '.join(_DISTRIBUTIONS)}",
-            )
-        needs = {
-            "uniform": ("range",),
-            "loguniform": ("range",),
-            "normal": ("mean", "std"),
-            "lognormal": ("mean", "sigma"),
-        }[dist]
-        for k in needs:
-            if k not in table:
-                raise _fail(source, key, f"distribution {dist!r} needs {k}")
-        for k in ("mean", "std", "sigma"):
-            if k in table and k not in needs:
-                raise _fail(source, f"{key}.{k}", f"does not apply to distribution {dist!r}")
-        params = tuple((k, _number(source, f"{key}.{k}", table[k])) for k in needs if k != "range")
-        for k, v in params:
-            if k in ("std", "sigma") and not v > 0:
-                raise _fail(source, f"{key}.{k}", f"{v!r} must be positive")
-            if dist == "lognormal" and k == "mean" and not v > 0:
-                raise _fail(source, f"{key}.mean", f"{v!r}: a lognormal median must be > 0")
-        if dist == "loguniform" and low <= 0:
-            raise _fail(source, f"{key}.range", "a loguniform distribution needs low > 0")
-        if "count" in table:
-            raise _fail(source, f"{key}.count", "sets grid points; sampled factors have none")
-        return Factor(name=name, low=low, high=high, distribution=dist, params=params)
+        return _distributed_factor(source, key, name, table, design, low, high)
     # A range: grid points, or a (log)uniform distribution in the sampling designs.
     count = table.get("count")
     if design == "grid":
@@ -555,6 +531,71 @@ def _parse_factor(source, name, table, design, kind, root) -> Factor:
         raise _fail(source, f"{key}.count", "sets grid points; sampled factors have none")
     dist = "loguniform" if scale == "log" else "uniform"
     return Factor(name=name, low=low, high=high, distribution=dist, scale=scale)
+
+
+def _listed_factor(source, key, name, table, kind, root) -> Factor:
+    """``values = [...]``: distinct values, each checked for the factor."""
+    values = table["values"]
+    if not isinstance(values, list) or not values:
+        raise _fail(source, f"{key}.values", "must be a non-empty list")
+    checked = tuple(_check_value(source, f"{key}.values", name, v, kind, root) for v in values)
+    if len(set(checked)) != len(checked):
+        raise _fail(source, f"{key}.values", f"{values!r} repeats a value")
+    for extra in ("count", "scale", "mean", "std", "sigma"):
+        if extra in table:
+            raise _fail(source, f"{key}.{extra}", "does not apply to a list of values")
+    return Factor(name=name, values=checked)
+
+
+def _factor_range(source, key, table, scale) -> tuple[float | None, float | None]:
+    """``range = [low, high]`` (low < high; > 0 on a log scale), or (None, None)."""
+    if "range" not in table:
+        return None, None
+    rng = table["range"]
+    if not (isinstance(rng, list) and len(rng) == 2):
+        raise _fail(source, f"{key}.range", f"{rng!r} must be [low, high]")
+    low, high = (_number(source, f"{key}.range", v) for v in rng)
+    if not low < high:
+        raise _fail(source, f"{key}.range", f"[{low:g}, {high:g}] is empty: need low < high")
+    if scale == "log" and low <= 0:
+        raise _fail(source, f"{key}.range", "a log scale needs low > 0")
+    return low, high
+
+
+def _distributed_factor(source, key, name, table, design, low, high) -> Factor:
+    """``distribution = ...`` of a sampling design, with the parameters it needs."""
+    if design == "grid":
+        raise _fail(source, key, "a grid needs values or a range with a count, not a distribution")
+    dist = table["distribution"]
+    if dist not in _DISTRIBUTIONS:
+        raise _fail(
+            source,
+            f"{key}.distribution",
+            f"{dist!r}: choose one of {', '.join(_DISTRIBUTIONS)}",
+        )
+    needs = {
+        "uniform": ("range",),
+        "loguniform": ("range",),
+        "normal": ("mean", "std"),
+        "lognormal": ("mean", "sigma"),
+    }[dist]
+    for k in needs:
+        if k not in table:
+            raise _fail(source, key, f"distribution {dist!r} needs {k}")
+    for k in ("mean", "std", "sigma"):
+        if k in table and k not in needs:
+            raise _fail(source, f"{key}.{k}", f"does not apply to distribution {dist!r}")
+    params = tuple((k, _number(source, f"{key}.{k}", table[k])) for k in needs if k != "range")
+    for k, v in params:
+        if k in ("std", "sigma") and not v > 0:
+            raise _fail(source, f"{key}.{k}", f"{v!r} must be positive")
+        if dist == "lognormal" and k == "mean" and not v > 0:
+            raise _fail(source, f"{key}.mean", f"{v!r}: a lognormal median must be > 0")
+    if dist == "loguniform" and low <= 0:
+        raise _fail(source, f"{key}.range", "a loguniform distribution needs low > 0")
+    if "count" in table:
+        raise _fail(source, f"{key}.count", "sets grid points; sampled factors have none")
+    return Factor(name=name, low=low, high=high, distribution=dist, params=params)
 
 
 # ---------------------------------------------------------------------------- points

@@ -453,87 +453,111 @@ def read_profile(path: str | Path, *, units: str | None = None) -> TrackProfile:
     """
     path = Path(path)
     option = _check_units(units, "units")
-    declared: tuple[str, int] | None = None  # (unit, line) found in the file
-    s: list[float] = []
-    z: list[float] = []
-    last = 0
-    header: int | None = None  # line of the header, if any
-    header_allowed = True
+    reader = _ProfileReader(path)
     with path.open(newline="", encoding="utf-8") as fh:
         for lineno, row in _rows(path, fh):
-            cells = [c.strip() for c in row]
-            if len(cells) == 1 and any(sep in cells[0] for sep in ";\t"):
-                sep = "';'" if ";" in cells[0] else "tab"
-                raise ValueError(
-                    f"{path}, line {lineno}: one column {cells[0]!r}: the file looks "
-                    f"{sep}-separated; a profile is comma-separated (distance [m], irregularity)"
-                )
-            if not any(cells) or cells[0].startswith("#"):
-                m = _UNIT_IN_COMMENT.search(",".join(cells)) if header_allowed else None
-                if m and declared is None:
-                    declared = (m.group(1).lower(), lineno)
-                continue
-            values = [_number(c) for c in cells[:2]]
-            # A header is a first line without any number in its first two cells.
-            is_header = header_allowed and all(v is None for v in values)
-            header_allowed = False
-            if is_header:
-                header = lineno
-                dist_unit = _header_unit(cells[0]) if cells else None
-                if dist_unit is not None and dist_unit != "m":
-                    raise ValueError(
-                        f"{path}, line {lineno}: distance column {cells[0]!r} is in "
-                        f"{dist_unit}: distances must be in metres"
-                    )
-                z_unit = _header_unit(cells[1]) if len(cells) > 1 else None
-                if z_unit is not None and z_unit not in PROFILE_UNITS:
-                    raise ValueError(
-                        f"{path}, line {lineno}: irregularity column {cells[1]!r} is in "
-                        f"{z_unit}: the irregularity must be in {' or '.join(PROFILE_UNITS)} "
-                        "(convert the column, or name its unit so)"
-                    )
-                if z_unit is not None and declared is None:
-                    declared = (z_unit, lineno)
-                continue
-            if len(cells) < 2 or cells[1] == "":  # (values has 2 entries from here on)
-                raise ValueError(
-                    f"{path}, line {lineno}: missing column: expected 2 values "
-                    f"(distance [m], irregularity [m]), got {len([c for c in cells if c])}"
-                )
-            for name, cell, value in zip(
-                ("distance", "irregularity"), cells[:2], values, strict=True
-            ):
-                if value is None:
-                    raise ValueError(
-                        f"{path}, line {lineno}: {name} {cell!r} is not a finite number"
-                    )
-            if s and values[0] <= s[-1]:  # type: ignore[operator]
-                raise ValueError(
-                    f"{path}, line {lineno}: distance {values[0]!r} m does not increase "
-                    f"(previous point is at {s[-1]!r} m)"
-                )
-            s.append(values[0])  # type: ignore[arg-type]
-            z.append(values[1])  # type: ignore[arg-type]
-            last = lineno
-    if not s:
-        if header is not None:
-            problem = f"no data rows after the header (line {header})"
-        else:  # nothing but blank lines and comments, if anything
-            problem = "file is empty"
-        raise ValueError(f"{path}: {problem}: a profile needs at least 4 points")
-    if len(s) < 4:
-        raise ValueError(f"{path}, line {last}: a profile needs at least 4 points, got {len(s)}")
-    scale = 1.0
-    if declared is not None:
-        scale = PROFILE_UNITS[declared[0]]
-        if option is not None and option != scale:
+            reader.line(lineno, [c.strip() for c in row])
+    return reader.profile(option, units)
+
+
+@dataclass
+class _ProfileReader:
+    """The state of :func:`read_profile` over the lines of one file: the points so far, the
+    header's line and the unit declared in the file (unit, line)."""
+
+    path: Path
+    s: list[float] = field(default_factory=list)
+    z: list[float] = field(default_factory=list)
+    last: int = 0
+    header: int | None = None
+    header_allowed: bool = True
+    declared: tuple[str, int] | None = None
+
+    def line(self, lineno: int, cells: list[str]) -> None:
+        """One CSV line: a comment (perhaps declaring the unit), the header, or a point."""
+        path = self.path
+        if len(cells) == 1 and any(sep in cells[0] for sep in ";\t"):
+            sep = "';'" if ";" in cells[0] else "tab"
             raise ValueError(
-                f"{path}, line {declared[1]}: the file declares the irregularity in "
-                f"{declared[0]}, but units = {units!r} was given"
+                f"{path}, line {lineno}: one column {cells[0]!r}: the file looks "
+                f"{sep}-separated; a profile is comma-separated (distance [m], irregularity)"
             )
-    elif option is not None:
-        scale = option
-    return TrackProfile(np.array(s), scale * np.array(z), source=str(path), last_line=last)
+        if not any(cells) or cells[0].startswith("#"):
+            m = _UNIT_IN_COMMENT.search(",".join(cells)) if self.header_allowed else None
+            if m and self.declared is None:
+                self.declared = (m.group(1).lower(), lineno)
+            return
+        values = [_number(c) for c in cells[:2]]
+        # A header is a first line without any number in its first two cells.
+        is_header = self.header_allowed and all(v is None for v in values)
+        self.header_allowed = False
+        if is_header:
+            self._header(lineno, cells)
+        else:
+            self._point(lineno, cells, values)
+
+    def _header(self, lineno: int, cells: list[str]) -> None:
+        path = self.path
+        self.header = lineno
+        dist_unit = _header_unit(cells[0]) if cells else None
+        if dist_unit is not None and dist_unit != "m":
+            raise ValueError(
+                f"{path}, line {lineno}: distance column {cells[0]!r} is in "
+                f"{dist_unit}: distances must be in metres"
+            )
+        z_unit = _header_unit(cells[1]) if len(cells) > 1 else None
+        if z_unit is not None and z_unit not in PROFILE_UNITS:
+            raise ValueError(
+                f"{path}, line {lineno}: irregularity column {cells[1]!r} is in "
+                f"{z_unit}: the irregularity must be in {' or '.join(PROFILE_UNITS)} "
+                "(convert the column, or name its unit so)"
+            )
+        if z_unit is not None and self.declared is None:
+            self.declared = (z_unit, lineno)
+
+    def _point(self, lineno: int, cells: list[str], values: list[float | None]) -> None:
+        path, s = self.path, self.s
+        if len(cells) < 2 or cells[1] == "":  # (values has 2 entries from here on)
+            raise ValueError(
+                f"{path}, line {lineno}: missing column: expected 2 values "
+                f"(distance [m], irregularity [m]), got {len([c for c in cells if c])}"
+            )
+        for name, cell, value in zip(("distance", "irregularity"), cells[:2], values, strict=True):
+            if value is None:
+                raise ValueError(f"{path}, line {lineno}: {name} {cell!r} is not a finite number")
+        if s and values[0] <= s[-1]:  # type: ignore[operator]
+            raise ValueError(
+                f"{path}, line {lineno}: distance {values[0]!r} m does not increase "
+                f"(previous point is at {s[-1]!r} m)"
+            )
+        s.append(values[0])  # type: ignore[arg-type]
+        self.z.append(values[1])  # type: ignore[arg-type]
+        self.last = lineno
+
+    def profile(self, option: float | None, units: str | None) -> TrackProfile:
+        """The profile read, in metres: at least 4 points, one unit (file or ``units``)."""
+        path, s, last, declared = self.path, self.s, self.last, self.declared
+        if not s:
+            if self.header is not None:
+                problem = f"no data rows after the header (line {self.header})"
+            else:  # nothing but blank lines and comments, if anything
+                problem = "file is empty"
+            raise ValueError(f"{path}: {problem}: a profile needs at least 4 points")
+        if len(s) < 4:
+            raise ValueError(
+                f"{path}, line {last}: a profile needs at least 4 points, got {len(s)}"
+            )
+        scale = 1.0
+        if declared is not None:
+            scale = PROFILE_UNITS[declared[0]]
+            if option is not None and option != scale:
+                raise ValueError(
+                    f"{path}, line {declared[1]}: the file declares the irregularity in "
+                    f"{declared[0]}, but units = {units!r} was given"
+                )
+        elif option is not None:
+            scale = option
+        return TrackProfile(np.array(s), scale * np.array(self.z), source=str(path), last_line=last)
 
 
 def _rows(path: Path, fh) -> Iterator[tuple[int, list[str]]]:
