@@ -165,7 +165,17 @@ carried into C.{mark["python"]}</li>
 
 def render_index_html() -> str:
     """The FMU's HTML documentation: variables with units, step semantics and host usage."""
-    inputs = [(v.name, v.unit, v.description) for v in INPUTS]
+    return (
+        _intro_html()
+        + _interface_html()
+        + _step_semantics_html()
+        + _use_from_fmpy_html()
+        + _use_from_hosts_html()
+    )
+
+
+def _intro_html() -> str:
+    """The page head and what the FMU is."""
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>CarbodyVertical FMU (pythonfmu)</title>
 <style>{STYLE}</style></head><body>
@@ -177,7 +187,13 @@ in parallel with the secondary suspensions. Built by fmu_carbody {__version__} w
 the reference build of the model (see below for the native build, the product).
 The default parameters are a <em>reconstructed</em> set (the paper's Table 1 values were lost),
 not the paper's table.</p>
+"""
 
+
+def _interface_html() -> str:
+    """The backends, conventions, parameters, inputs and outputs (from the interface tables)."""
+    inputs = [(v.name, v.unit, v.description) for v in INPUTS]
+    return f"""
 {backends_html("python")}
 
 <h2>Conventions</h2>
@@ -206,7 +222,12 @@ y = C x + D u: carbody accelerations depend on the actuator forces; bogie accele
 the actuator forces, <code>track.dz</code> (primary dampers) and <code>track.z</code>
 (primary springs); displacements and velocities on no input.</p>
 
-<h2>Step semantics</h2>
+"""
+
+
+def _step_semantics_html() -> str:
+    """How a step treats its inputs: the ramp, the slope options, statuses, FMU states."""
+    return """<h2>Step semantics</h2>
 <p>Over each communication step [t<sub>k</sub>, t<sub>k</sub> + h] the FMU takes the track
 under wheelset j as the ramp z<sub>j</sub>(t) = z<sub>j,k</sub> + dz<sub>j,k</sub>
 (t &minus; t<sub>k</sub>), with z<sub>j,k</sub> = <code>track.z[j]</code> and
@@ -249,7 +270,12 @@ that are not a serialised state make fmi2DeSerializeFMUstate return fmi2Error; a
 cannot be applied whole makes fmi2SetFMUstate return fmi2Error; in both cases the instance is
 left exactly as it was and the log says why.</p>
 
-<h2>Requirements</h2>
+"""
+
+
+def _use_from_fmpy_html() -> str:
+    """What the FMU needs, and its use from fmpy."""
+    return f"""<h2>Requirements</h2>
 <p>Python 3.10+ with numpy and scipy in the process that loads the FMU. The model code travels
 in <code>resources/</code> under module names unique to each build; fmu_carbody itself need
 not be installed.</p>
@@ -260,7 +286,12 @@ not be installed.</p>
 the interval that <em>starts</em> at each row, as above, or drive
 <code>fmpy.fmi2.FMU2Slave</code> step by step.</p>
 
-<h2>Use from libcosim (libcosimpy)</h2>
+"""
+
+
+def _use_from_hosts_html() -> str:
+    """Its use from libcosim and from a C/C++ host."""
+    return f"""<h2>Use from libcosim (libcosimpy)</h2>
 <pre>from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimManipulator import CosimManipulator
 from libcosimpy.CosimObserver import CosimObserver

@@ -94,6 +94,109 @@ def _modal_masses(p: VehicleParameters) -> tuple[float, ...]:
     return (p.carbody_mass,) * p.n_modes if p.carbody is None else p.carbody.modal_masses
 
 
+def _checked_stack(params: Sequence[VehicleParameters]) -> tuple[VehicleParameters, ...]:
+    """The vehicles of a :class:`VehicleStack`: at least one, all of one size (modes and
+    equipment items)."""
+    params = tuple(params)
+    if not params:
+        raise ValueError("params: need at least one vehicle")
+    for i, p in enumerate(params):
+        if not isinstance(p, VehicleParameters):
+            raise TypeError(
+                f"params[{i}] must be a VehicleParameters instance, got {type(p).__name__}"
+            )
+    n, m = params[0].n_modes, params[0].n_equipment
+    for i, p in enumerate(params):
+        if (p.n_modes, p.n_equipment) != (n, m):
+            raise ValueError(
+                f"params[{i}] has {p.n_modes} bending modes and {p.n_equipment} equipment "
+                f"items, params[0] has {n} and {m}: a stack holds vehicles of one size"
+            )
+    return params
+
+
+def _column(params: Sequence[VehicleParameters], name: str) -> NDArray[np.float64]:
+    """One field of every vehicle, shape (N,)."""
+    return np.array([getattr(p, name) for p in params], dtype=float)
+
+
+def _outer(v: NDArray) -> NDArray:
+    """v vᵀ of every row of v, shape (N, d, d)."""
+    return v[:, :, None] * v[:, None, :]
+
+
+def _rigid_masses(params, modal: NDArray, d: int) -> NDArray[np.float64]:
+    """Diagonal of M [kg, kg m²] without the equipment masses (set by :func:`_add_equipment`):
+    carbody bounce and pitch, the modal masses, the bogies' bounce and pitch."""
+    n = modal.shape[1]
+    mt, It = _column(params, "bogie_mass"), _column(params, "bogie_pitch_inertia")
+    masses = np.empty((len(params), d))
+    masses[:, 0] = _column(params, "carbody_mass")
+    masses[:, 1] = _column(params, "carbody_pitch_inertia")
+    masses[:, 2 : 2 + n] = modal
+    masses[:, 2 + n : 6 + n] = np.stack([mt, It, mt, It], axis=1)
+    return masses
+
+
+def _suspensions(params, d: int) -> tuple[NDArray, ...]:
+    """K, C [N/m, N s/m] of the secondary and primary suspensions, and the input matrices
+    D_w, D_dw (track) and D_F (actuators) (docs/design.md §2.3–2.4)."""
+    count, n = len(params), params[0].n_modes
+    K = np.zeros((count, d, d))
+    C = np.zeros((count, d, d))
+    D_w = np.zeros((count, d, N_WHEELSETS))
+    D_dw = np.zeros((count, d, N_WHEELSETS))
+    D_F = np.zeros((count, d, N_ACTUATORS))
+    positions = np.array([p.bogie_positions for p in params])
+    bogies = (positions[:, 0], positions[:, 1])
+    # Secondary suspensions and actuators: carbody point above bogie j ↔ bogie j centre.
+    ks, cs = _column(params, "secondary_stiffness"), _column(params, "secondary_damping")
+    for j, xj in enumerate(bogies):
+        rel = _carbody_rows(params, xj[:, None])[:, 0]
+        rel[:, 2 + n + 2 * j] -= 1.0  # bogie j centre: z_tj (its lever arm to itself is 0)
+        K += ks[:, None, None] * _outer(rel)
+        C += cs[:, None, None] * _outer(rel)
+        D_F[:, :, j] = rel  # +F_j on the carbody at l_j, −F_j on z_tj (docs/design.md §2.4)
+    # Primary suspensions: bogie point above wheelset j ↔ the track under wheelset j.
+    kp, cp = _column(params, "primary_stiffness"), _column(params, "primary_damping")
+    lw = _column(params, "half_wheelbase")
+    wheelsets = (bogies[0] - lw, bogies[0] + lw, bogies[1] - lw, bogies[1] + lw)
+    for j, xw in enumerate(wheelsets):
+        bogie = 0 if j < 2 else 1
+        a = np.zeros((count, d))
+        a[:, 2 + n + 2 * bogie] = 1.0  # z_t + (x_t − x) θ_t
+        a[:, 3 + n + 2 * bogie] = bogies[bogie] - xw
+        K += kp[:, None, None] * _outer(a)
+        C += cp[:, None, None] * _outer(a)
+        D_w[:, :, j] = kp[:, None] * a
+        D_dw[:, :, j] = cp[:, None] * a
+    return K, C, D_w, D_dw, D_F
+
+
+def _add_flexible_modes(K: NDArray, C: NDArray, params, modal: NDArray) -> None:
+    """Modal stiffness m_i ω_i² and damping 2 m_i ξ_i ω_i of the flexible modes, added."""
+    count, n = modal.shape
+    omega = 2.0 * np.pi * np.array([p.bending_frequencies for p in params]).reshape(count, n)
+    xi = np.array([p.bending_damping_ratios for p in params]).reshape(count, n)
+    idx = np.arange(2, 2 + n)
+    K[:, idx, idx] += modal * omega**2
+    C[:, idx, idx] += 2.0 * modal * xi * omega
+
+
+def _add_equipment(K: NDArray, C: NDArray, masses: NDArray, params) -> None:
+    """Suspended equipment k: carbody point at x_e ↔ z_ek (docs/design.md §2.9), added to
+    K and C, its mass to ``masses``."""
+    n, m = params[0].n_modes, params[0].n_equipment
+    for k in range(m):
+        items = [p.carbody.equipment[k] for p in params]  # type: ignore[union-attr]
+        x_e = np.array([[e.position] for e in items])
+        rel = _carbody_rows(params, x_e)[:, 0]
+        rel[:, 6 + n + k] -= 1.0
+        K += np.array([e.stiffness for e in items])[:, None, None] * _outer(rel)
+        C += np.array([e.damping for e in items])[:, None, None] * _outer(rel)
+        masses[:, 6 + n + k] = [e.mass for e in items]
+
+
 class VehicleStack:
     """The model matrices of N vehicles with the same number of bending modes, stacked on a
     leading axis: the one assembly of the equations of motion (docs/design.md §2.3).
@@ -128,94 +231,22 @@ class VehicleStack:
     """
 
     def __init__(self, params: Sequence[VehicleParameters]) -> None:
-        params = tuple(params)
-        if not params:
-            raise ValueError("params: need at least one vehicle")
-        for i, p in enumerate(params):
-            if not isinstance(p, VehicleParameters):
-                raise TypeError(
-                    f"params[{i}] must be a VehicleParameters instance, got {type(p).__name__}"
-                )
+        params = _checked_stack(params)
         n, m = params[0].n_modes, params[0].n_equipment
-        for i, p in enumerate(params):
-            if (p.n_modes, p.n_equipment) != (n, m):
-                raise ValueError(
-                    f"params[{i}] has {p.n_modes} bending modes and {p.n_equipment} equipment "
-                    f"items, params[0] has {n} and {m}: a stack holds vehicles of one size"
-                )
         self.params = params
         self.n_modes = n
         self.n_equipment = m
         self.n_dof = d = 6 + n + m
-
-        def col(name: str) -> NDArray[np.float64]:
-            return np.array([getattr(p, name) for p in params], dtype=float)
-
-        mb = col("carbody_mass")
-        mt, It = col("bogie_mass"), col("bogie_pitch_inertia")
-        lw = col("half_wheelbase")
         modal = np.array([_modal_masses(p) for p in params]).reshape(len(params), n)
-        count = len(params)
-        masses = np.empty((count, d))
-        masses[:, 0] = mb
-        masses[:, 1] = col("carbody_pitch_inertia")
-        masses[:, 2 : 2 + n] = modal
-        masses[:, 2 + n : 6 + n] = np.stack([mt, It, mt, It], axis=1)
+        masses = _rigid_masses(params, modal, d)
+        K, C, D_w, D_dw, D_F = _suspensions(params, d)
+        _add_flexible_modes(K, C, params, modal)
+        _add_equipment(K, C, masses, params)
         self.masses = masses
-
-        K = np.zeros((count, d, d))
-        C = np.zeros((count, d, d))
-        D_w = np.zeros((count, d, N_WHEELSETS))
-        D_dw = np.zeros((count, d, N_WHEELSETS))
-        D_F = np.zeros((count, d, N_ACTUATORS))
-
-        def outer(v: NDArray) -> NDArray:
-            return v[:, :, None] * v[:, None, :]
-
-        positions = np.array([p.bogie_positions for p in params])
-        bogies = (positions[:, 0], positions[:, 1])
-        # Secondary suspensions and actuators: carbody point above bogie j ↔ bogie j centre.
-        ks, cs = col("secondary_stiffness"), col("secondary_damping")
-        for j, xj in enumerate(bogies):
-            rel = _carbody_rows(params, xj[:, None])[:, 0]
-            rel[:, 2 + n + 2 * j] -= 1.0  # bogie j centre: z_tj (its lever arm to itself is 0)
-            K += ks[:, None, None] * outer(rel)
-            C += cs[:, None, None] * outer(rel)
-            D_F[:, :, j] = rel  # +F_j on the carbody at l_j, −F_j on z_tj (docs/design.md §2.4)
-
-        # Primary suspensions: bogie point above wheelset j ↔ the track under wheelset j.
-        kp, cp = col("primary_stiffness"), col("primary_damping")
-        wheelsets = (bogies[0] - lw, bogies[0] + lw, bogies[1] - lw, bogies[1] + lw)
-        for j, xw in enumerate(wheelsets):
-            bogie = 0 if j < 2 else 1
-            a = np.zeros((count, d))
-            a[:, 2 + n + 2 * bogie] = 1.0  # z_t + (x_t − x) θ_t
-            a[:, 3 + n + 2 * bogie] = bogies[bogie] - xw
-            K += kp[:, None, None] * outer(a)
-            C += cp[:, None, None] * outer(a)
-            D_w[:, :, j] = kp[:, None] * a
-            D_dw[:, :, j] = cp[:, None] * a
-
-        # Modal stiffness m_i ω_i² and damping 2 m_i ξ_i ω_i of the flexible modes.
-        omega = 2.0 * np.pi * np.array([p.bending_frequencies for p in params]).reshape(count, n)
-        xi = np.array([p.bending_damping_ratios for p in params]).reshape(count, n)
-        idx = np.arange(2, 2 + n)
-        K[:, idx, idx] += modal * omega**2
-        C[:, idx, idx] += 2.0 * modal * xi * omega
-
-        # Suspended equipment k: carbody point at x_e ↔ z_ek (docs/design.md §2.9).
-        for k in range(m):
-            items = [p.carbody.equipment[k] for p in params]  # type: ignore[union-attr]
-            x_e = np.array([[e.position] for e in items])
-            rel = _carbody_rows(params, x_e)[:, 0]
-            rel[:, 6 + n + k] -= 1.0
-            K += np.array([e.stiffness for e in items])[:, None, None] * outer(rel)
-            C += np.array([e.damping for e in items])[:, None, None] * outer(rel)
-            masses[:, 6 + n + k] = [e.mass for e in items]
-
         self.K, self.C, self.D_w, self.D_dw, self.D_F = K, C, D_w, D_dw, D_F
         minv = 1.0 / masses
         # x = [y, ẏ]: ẋ = A x + B u with u = [z_w1..4, ż_w1..4, F_1, F_2].
+        count = len(params)
         A = np.zeros((count, 2 * d, 2 * d))
         A[:, :d, d:] = np.eye(d)
         A[:, d:, :d] = -minv[:, :, None] * K
