@@ -220,3 +220,52 @@ def test_no_private_names_are_imported_across_modules():
     what another module needs is promoted to a public, documented name or moved."""
     found = [hit for name, path in MODULES.items() for hit in _private_imports(name, path)]
     assert not found, "\n".join(found)
+
+
+#: Longest function body [lines, docstring excluded] (docs/develop.md, conventions): longer
+#: ones are split into named phases around a small plan or state object.
+MAX_FUNCTION_LINES = 80
+#: Functions still to be split (issue 19 §2), each in work on another branch. This list may
+#: only shrink: a function added here, or one over the limit that is not here, fails.
+LONG_FUNCTIONS_TO_SPLIT = {
+    "system/ssp.py::read_ssp",
+    "system/ssp.py::write_ssp",
+    "system/container.py::build_container_fmu",
+    "fmu/native/package.py::model_description",
+    "fmu/native/track.py::_variables",
+    "fmu/native/documentation.py::render_native_index_html",
+}
+
+
+def _body_lines(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """Lines from the first statement after the docstring to the end of the function."""
+    body = fn.body
+    first = body[0]
+    if (
+        isinstance(first, ast.Expr)
+        and isinstance(first.value, ast.Constant)
+        and isinstance(first.value.value, str)
+    ):
+        body = body[1:]
+    return body[-1].end_lineno - body[0].lineno + 1 if body else 0
+
+
+def _long_functions() -> dict[str, int]:
+    found = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = _body_lines(node)
+                if n > MAX_FUNCTION_LINES:
+                    found[f"{path.relative_to(PACKAGE).as_posix()}::{node.name}"] = n
+    return found
+
+
+def test_no_function_is_longer_than_80_lines():
+    """Every function body (docstring excluded) is at most 80 lines, but those of
+    :data:`LONG_FUNCTIONS_TO_SPLIT`, which must each still be long (else remove it there)."""
+    found = _long_functions()
+    new = {k: v for k, v in found.items() if k not in LONG_FUNCTIONS_TO_SPLIT}
+    assert not new, "split into named phases: " + ", ".join(f"{k} ({v})" for k, v in new.items())
+    done = LONG_FUNCTIONS_TO_SPLIT - set(found)
+    assert not done, f"now short, remove from LONG_FUNCTIONS_TO_SPLIT: {', '.join(sorted(done))}"

@@ -34,6 +34,7 @@ import signal
 import threading
 import time as _time
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -538,8 +539,6 @@ def simulate(
         in the native loop a :class:`~fmu_carbody.cosim.native_loop.NativeLoopError` that
         also names the FMU).
     """
-    import fmpy
-
     params = VehicleParameters() if params is None else params
     if not isinstance(params, VehicleParameters):
         raise TypeError(f"params must be a VehicleParameters, got {type(params).__name__}")
@@ -554,62 +553,21 @@ def simulate(
     real_params, int_params = fmu_parameter_values(params)
     fractions, sensors = sensor_fraction_values(sensors, params.carbody_length)
     real_params.update(fractions)
-    if isinstance(outputs, str):
-        outputs = (outputs,)
-    names = list(dict.fromkeys([*outputs, *getattr(controller, "required_outputs", ())]))
-    if not names:
-        raise ValueError("outputs: request at least one output")
-    path, md = _resolve_fmu(
-        fmu_path, backend, params
-    )  # cheap checks of a given FMU before synthesis
+    names = _output_names(outputs, controller)
+    path, md = _resolve_fmu(fmu_path, backend, params)  # cheap checks of a given FMU first
     ran = choose_loop(loop, path, controller)
     t = np.arange(n_steps + 1) * step_s
     inputs, spectrum, track_name, used_seed = _track_inputs(
         track, run, t, seed, step_s, max_frequency_hz, transient_s
     )
-
-    vrs, variables = _value_references(md)
-    available_outputs = [n for n, v in variables.items() if v.causality == "output"]
-    for name in names:
-        if name not in available_outputs:
-            raise ValueError(
-                f"output {name!r}: not an output of {path.name}; choose from "
-                f"{', '.join(available_outputs)}"
-            )
-
-    # Inputs in one contiguous array: row k = [z_k (4), dz_k (4), F_k (2)].
-    U = np.zeros((n_steps + 1, 10))
-    U[:, :4] = inputs.z
-    U[:, 4:8] = inputs.chord_slope
-    Y = np.zeros((n_steps + 1, len(names)))
-    # INPUTS is in the model's input order u = [z_w1..4, ż_w1..4, F_1, F_2], as U's columns.
-    vr_in = (ctypes.c_uint * 10)(*(vrs[v.name] for v in INPUTS))
-    vr_out = (ctypes.c_uint * len(names))(*(vrs[n] for n in names))
-
-    unzipdir = fmpy.extract(str(path))
-    started = _time.perf_counter()
-    session = _native_session if ran == "native" else _python_session
-    try:
-        session(
-            md,
-            unzipdir,
-            path,
-            (real_params, int_params),
-            (U, Y, t, step_s),
-            (vr_in, vr_out, names),
-            controller,
-            progress,
-            controller_delay_steps,
-        )
-    finally:
-        shutil.rmtree(unzipdir, ignore_errors=True)
-    wall = _time.perf_counter() - started
-
+    fields = _plan(md, path, names, inputs, t, step_s, (real_params, int_params))
+    plan = _Run(**fields, controller=controller, progress=progress, delay=controller_delay_steps)
+    wall = _run_session(ran, md, path, plan)
     return SimulationResult(
         time=t,
-        outputs={name: Y[:, i].copy() for i, name in enumerate(names)},
+        outputs={name: plan.Y[:, i].copy() for i, name in enumerate(names)},
         inputs=inputs,
-        forces=U[:, 8:10].copy(),
+        forces=plan.U[:, 8:10].copy(),
         params=params,
         speed_kmh=float(speed_kmh),
         duration_s=float(duration_s),
@@ -624,6 +582,88 @@ def simulate(
         transient_override_s=transient_s,
         loop=ran,
     )
+
+
+@dataclass(frozen=True)
+class _Run:
+    """One run of the FMU, as the sessions and :func:`_loop` take it.
+
+    ``U`` holds the inputs, row k = [z_k (4), dz_k (4), F_k (2)] (the model's input order
+    u = [z_w1..4, ż_w1..4, F_1, F_2], :data:`INPUTS`); ``Y`` receives the outputs ``names``
+    at t_k; ``vr_in`` and ``vr_out`` are their value references as C arrays. The loop writes
+    into the arrays (the forces of a controller, the outputs); the plan itself is fixed.
+    """
+
+    real_params: Mapping[str, float]
+    int_params: Mapping[str, int]
+    U: NDArray[np.float64]
+    Y: NDArray[np.float64]
+    t: NDArray[np.float64]
+    step_s: float
+    vr_in: Any
+    vr_out: Any
+    names: list[str]
+    controller: Controller | ControllerFmu | None
+    progress: bool | None
+    delay: int
+
+
+def _output_names(outputs: Sequence[str] | str, controller: object) -> list[str]:
+    """The outputs to record: ``outputs`` and the controller's ``required_outputs``."""
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    names = list(dict.fromkeys([*outputs, *getattr(controller, "required_outputs", ())]))
+    if not names:
+        raise ValueError("outputs: request at least one output")
+    return names
+
+
+def _plan(md, path: Path, names, inputs, t, step_s, values) -> dict[str, Any]:
+    """The run's parameter values, arrays and value references (:class:`_Run`'s fields but
+    the controller's); every output name checked against the FMU."""
+    vrs, variables = _value_references(md)
+    available_outputs = [n for n, v in variables.items() if v.causality == "output"]
+    for name in names:
+        if name not in available_outputs:
+            raise ValueError(
+                f"output {name!r}: not an output of {path.name}; choose from "
+                f"{', '.join(available_outputs)}"
+            )
+    n_steps = t.size - 1
+    # Inputs in one contiguous array: row k = [z_k (4), dz_k (4), F_k (2)].
+    U = np.zeros((n_steps + 1, 10))
+    U[:, :4] = inputs.z
+    U[:, 4:8] = inputs.chord_slope
+    Y = np.zeros((n_steps + 1, len(names)))
+    # INPUTS is in the model's input order u = [z_w1..4, ż_w1..4, F_1, F_2], as U's columns.
+    vr_in = (ctypes.c_uint * 10)(*(vrs[v.name] for v in INPUTS))
+    vr_out = (ctypes.c_uint * len(names))(*(vrs[n] for n in names))
+    real_params, int_params = values
+    return dict(
+        real_params=real_params,
+        int_params=int_params,
+        U=U,
+        Y=Y,
+        t=t,
+        step_s=step_s,
+        vr_in=vr_in,
+        vr_out=vr_out,
+        names=names,
+    )
+
+
+def _run_session(ran: str, md, path: Path, run: _Run) -> float:
+    """Extract the FMU, run it in the chosen loop, clean up; the wall time [s]."""
+    import fmpy
+
+    unzipdir = fmpy.extract(str(path))
+    started = _time.perf_counter()
+    session = _native_session if ran == "native" else _python_session
+    try:
+        session(md, unzipdir, path, run)
+    finally:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+    return _time.perf_counter() - started
 
 
 LOOPS = ("native", "python")
@@ -696,12 +736,11 @@ def _controller_label(controller: object, delay: int) -> str | None:
     return repr(controller) + (f", delayed {delay} step(s)" if delay else "")
 
 
-def _python_session(md, unzipdir, path, values, arrays, refs, controller, progress, delay):
+def _python_session(md, unzipdir, path, run: _Run) -> None:
     """Instantiate and initialise the FMU through fmpy, run :func:`_loop`, terminate."""
     from fmpy.fmi2 import FMU2Slave
-    from tqdm import tqdm
 
-    (real_params, int_params), (U, Y, t, step_s), (vr_in, vr_out, names) = values, arrays, refs
+    real_params, int_params, U, t, vr_in = run.real_params, run.int_params, run.U, run.t, run.vr_in
     vrs, _ = _value_references(md)
     slave = FMU2Slave(
         guid=md.guid,
@@ -719,7 +758,7 @@ def _python_session(md, unzipdir, path, values, arrays, refs, controller, progre
         # static equilibrium on it, and row 0 reads the outputs with these inputs.
         slave.setReal(list(vr_in)[:8], U[0, :8].tolist())
         slave.exitInitializationMode()
-        _loop(slave, U, Y, t, step_s, vr_in, vr_out, names, controller, progress, tqdm, delay)
+        _loop(slave, run)
         slave.terminate()
     finally:
         slave.freeInstance()
@@ -744,12 +783,13 @@ def _open_native(unzipdir: str | Path, md: Any, label: str, instance: str):
     return NativeFmu(_binary(unzipdir, md), label, instance, md.guid, resources)
 
 
-def _native_session(md, unzipdir, path, values, arrays, refs, controller, progress, delay):
+def _native_session(md, unzipdir, path, run: _Run) -> None:
     """The host's run in the native loop (docs/design.md §7.7): the same calls in the same
     order as :func:`_python_session` and :func:`_loop`, from C."""
     import contextlib
 
-    (real_params, int_params), (U, Y, t, step_s), (vr_in, vr_out, names) = values, arrays, refs
+    real_params, int_params, controller = run.real_params, run.int_params, run.controller
+    U, Y, t, step_s, vr_in, vr_out = run.U, run.Y, run.t, run.step_s, run.vr_in, run.vr_out
     vrs, _ = _value_references(md)
     with contextlib.ExitStack() as stack:
         vehicle = _open_native(unzipdir, md, path.name, "fmu_carbody_host")
@@ -765,8 +805,8 @@ def _native_session(md, unzipdir, path, values, arrays, refs, controller, progre
         if controller is None:
             vehicle.set_real(list(vr_in), U[0])  # forces: zero throughout
         else:
-            coupling = _couple(stack, controller, names, Y[0], float(t[-1]))
-        _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress)
+            coupling = _couple(stack, controller, run.names, Y[0], float(t[-1]))
+        _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, run.progress)
         vehicle.terminate()
         if coupling is not None:
             coupling.fmu.terminate()
@@ -915,14 +955,18 @@ class _DeferredInterrupt:
             raise KeyboardInterrupt
 
 
-def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm, delay=0) -> None:
+def _loop(slave, run: _Run) -> None:
     """Step the FMU: set [z_k, dz_k, F_k], do the step from t_k, read the outputs at t_{k+1}.
 
-    With a controller, F_k = controller(t_j, outputs at t_j), j = max(k − ``delay``, 0).
+    With a controller, F_k = controller(t_j, outputs at t_j), j = max(k − ``run.delay``, 0).
 
     Per step: three calls with raw addresses into U and Y (no conversions). Passive runs set
     the zero forces once and then only the 8 track inputs.
     """
+    from tqdm import tqdm
+
+    U, Y, t, h, vr_in, vr_out = run.U, run.Y, run.t, run.step_s, run.vr_in, run.vr_out
+    names, controller, progress, delay = run.names, run.controller, run.progress, run.delay
     set_real, do_step, get_real = raw_fmi2_functions(slave.dll)
     comp = slave.component
     n_out = len(names)
