@@ -353,7 +353,8 @@ def wheelset_inputs(
     profile: TrackProfile,
     time_s: ArrayLike,
 ) -> WheelsetInputs:
-    """Sample ``profile`` at the four wheelsets running at ``speed_kmh`` (exact delays).
+    """Sample ``profile`` at the four wheelsets running at ``speed_kmh`` (exact delays):
+    :meth:`WheelsetRun.inputs` of ``WheelsetRun(params, speed_kmh)``.
 
     Parameters
     ----------
@@ -369,11 +370,7 @@ def wheelset_inputs(
     Returns
     -------
     WheelsetInputs
-
-    Raises
-    ------
-    ValueError
-        If the profile is shorter than the run, naming its source and last line.
+        Raises ValueError if the profile is shorter than the run, as the method does.
     """
     return WheelsetRun(params, speed_kmh).inputs(profile, time_s)
 
