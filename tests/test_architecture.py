@@ -27,7 +27,6 @@ LAYERS = {
     "paper": {"model", "track", "analysis", "atomic"},
     "study": {"model", "track", "analysis", "carbody", "fmu", "control", "cosim", "atomic"},
     "system": {"model", "track", "analysis", "fmu", "control", "cosim", "atomic"},
-    "cli_control": {"model", "track", "analysis", "fmu", "control", "atomic"},
     "cli": {
         "model",
         "track",
@@ -40,7 +39,6 @@ LAYERS = {
         "study",
         "system",
         "atomic",
-        "cli_control",
     },
 }
 
@@ -174,3 +172,100 @@ def test_no_test_module_imports_another_test_module():
                 names = [a.name for a in node.names]
             bad += [f"{path.name}: {n}" for n in names if n.split(".")[-1].startswith("test_")]
     assert not bad, "\n".join(bad)
+
+
+def _is_private(identifier: str) -> bool:
+    return identifier.startswith("_") and not identifier.startswith("__")
+
+
+def _private_imports(name: str, path: Path) -> list[str]:
+    """Underscore names that module ``name`` takes from another package module: ``from .x
+    import _f`` and ``x._f`` on a module ``x`` it imported from the package (a module alias
+    such as ``from . import track as _track`` is a module, not a private name)."""
+    is_package = path.name == "__init__.py"
+    package = name.split(".") if name else []
+    if not is_package:
+        package = package[:-1]
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found, modules = [], set()
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level > 0:
+            base = package[: len(package) - (node.level - 1)]
+            target = ".".join([*base, *(node.module.split(".") if node.module else [])])
+        elif node.module and node.module.split(".")[0] == "fmu_carbody":
+            target = ".".join(node.module.split(".")[1:])
+        else:
+            continue
+        for alias in node.names:
+            sub = ".".join(p for p in (target, alias.name) if p)
+            if sub in MODULES:
+                modules.add(alias.asname or alias.name)
+            elif _is_private(alias.name) and target != name:
+                found.append(f"{name}:{node.lineno} imports {alias.name} from {target}")
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+            and _is_private(node.attr)
+        ):
+            found.append(f"{name}:{node.lineno} uses {node.value.id}.{node.attr}")
+    return found
+
+
+def test_no_private_names_are_imported_across_modules():
+    """A name with a leading underscore is its module's own (docs/develop.md, conventions):
+    what another module needs is promoted to a public, documented name or moved."""
+    found = [hit for name, path in MODULES.items() for hit in _private_imports(name, path)]
+    assert not found, "\n".join(found)
+
+
+#: Longest function body [lines, docstring excluded] (docs/develop.md, conventions): longer
+#: ones are split into named phases around a small plan or state object.
+MAX_FUNCTION_LINES = 80
+#: Functions still to be split (issue 19 §2), each in work on another branch. This list may
+#: only shrink: a function added here, or one over the limit that is not here, fails.
+LONG_FUNCTIONS_TO_SPLIT = {
+    "system/ssp.py::read_ssp",
+    "system/ssp.py::write_ssp",
+    "system/container.py::build_container_fmu",
+    "fmu/native/package.py::model_description",
+    "fmu/native/track.py::_variables",
+    "fmu/native/documentation.py::render_native_index_html",
+}
+
+
+def _body_lines(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """Lines from the first statement after the docstring to the end of the function."""
+    body = fn.body
+    first = body[0]
+    if (
+        isinstance(first, ast.Expr)
+        and isinstance(first.value, ast.Constant)
+        and isinstance(first.value.value, str)
+    ):
+        body = body[1:]
+    return body[-1].end_lineno - body[0].lineno + 1 if body else 0
+
+
+def _long_functions() -> dict[str, int]:
+    found = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = _body_lines(node)
+                if n > MAX_FUNCTION_LINES:
+                    found[f"{path.relative_to(PACKAGE).as_posix()}::{node.name}"] = n
+    return found
+
+
+def test_no_function_is_longer_than_80_lines():
+    """Every function body (docstring excluded) is at most 80 lines, but those of
+    :data:`LONG_FUNCTIONS_TO_SPLIT`, which must each still be long (else remove it there)."""
+    found = _long_functions()
+    new = {k: v for k, v in found.items() if k not in LONG_FUNCTIONS_TO_SPLIT}
+    assert not new, "split into named phases: " + ", ".join(f"{k} ({v})" for k, v in new.items())
+    done = LONG_FUNCTIONS_TO_SPLIT - set(found)
+    assert not done, f"now short, remove from LONG_FUNCTIONS_TO_SPLIT: {', '.join(sorted(done))}"

@@ -40,6 +40,7 @@ __all__ = [
     "PROFILE_UNITS",
     "TrackProfile",
     "WheelsetInputs",
+    "WheelsetRun",
     "band_limit",
     "check_profile_length",
     "detrend",
@@ -208,6 +209,115 @@ def _offsets(params: VehicleParameters) -> tuple[float, float, float, float]:
     return tuple(xj - x[0] for xj in x)  # type: ignore[return-value]
 
 
+@dataclass(frozen=True)
+class WheelsetRun:
+    """The four wheelsets of a vehicle running at a speed: the speed checked once, here.
+
+    :func:`required_length`, :func:`check_profile_length` and :func:`wheelset_inputs` are
+    this object's methods for one call; a caller that makes several (the host's run) builds
+    it once at its entry, so that its speed is checked once (docs/design.md §1.3).
+
+    Parameters
+    ----------
+    params : VehicleParameters
+        Vehicle (wheelset positions, docs/design.md §2.1).
+    speed_kmh : float
+        V [km/h], positive and finite (ValueError naming it otherwise).
+
+    Attributes
+    ----------
+    offsets : tuple of float
+        d_j = x_wj − x_w1 [m], wheelset 1 (leading) first.
+    """
+
+    params: VehicleParameters
+    speed_kmh: float
+    offsets: tuple[float, float, float, float] = field(init=False)
+    _speed_m_s: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_speed_m_s", check_speed_kmh(self.speed_kmh))
+        object.__setattr__(self, "offsets", _offsets(self.params))
+
+    @property
+    def metres_per_second(self) -> float:
+        """V [m/s]."""
+        return self._speed_m_s
+
+    def required_length(self, duration_s: float) -> float:
+        """Profile length [m] a run of ``duration_s`` [s] needs: V T for the leading wheelset
+        plus d₄ behind it."""
+        duration = float(duration_s)
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise ValueError(f"duration_s = {duration_s!r}: must be a positive finite time in s")
+        return self._speed_m_s * duration + self.offsets[-1]
+
+    def check_covers(self, profile: TrackProfile, duration_s: float) -> None:
+        """Check that ``profile`` is long enough for a run of ``duration_s`` [s].
+
+        Raises
+        ------
+        ValueError
+            If it is shorter than :meth:`required_length`, naming its source and last line.
+        """
+        duration = float(duration_s)
+        d4 = self.offsets[-1]
+        needed = profile.start + d4 + self._speed_m_s * duration
+        if needed > profile.end * (1 + 1e-12) + 1e-9:
+            where = f", line {profile.last_line}" if profile.last_line is not None else ""
+            raise ValueError(
+                f"{profile.source}{where}: profile shorter than the run: it ends at "
+                f"s = {profile.end:.6g} m but {duration:.6g} s at {float(self.speed_kmh):.6g} "
+                f"km/h from s = {profile.start:.6g} m need s up to {needed:.6g} m "
+                f"(V T + wheelset spacing {d4:.6g} m)"
+            )
+
+    def inputs(self, profile: TrackProfile, time_s: ArrayLike) -> WheelsetInputs:
+        """Sample ``profile`` at the four wheelsets at the times ``time_s`` (exact delays).
+
+        Parameters
+        ----------
+        profile : TrackProfile
+            The track.
+        time_s : array_like, shape (n + 1,)
+            Strictly increasing communication times t_k [s] starting at 0.
+
+        Returns
+        -------
+        WheelsetInputs
+
+        Raises
+        ------
+        ValueError
+            If the profile is shorter than the run, naming its source and last line.
+        """
+        V = self._speed_m_s
+        t = np.asarray(time_s, dtype=float)
+        if t.ndim != 1 or t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
+            raise ValueError(
+                "time_s must be a strictly increasing 1-D array of ≥ 2 times from t = 0"
+            )
+        self.check_covers(profile, float(t[-1]))
+        d = np.asarray(self.offsets)
+        s1_0 = profile.start + d[-1]
+        s = s1_0 + V * t[:, None] - d[None, :]
+        z = profile(s)
+        vel = V * profile.gradient(s)
+        chord = np.empty_like(z)
+        chord[:-1] = np.diff(z, axis=0) / np.diff(t)[:, None]
+        chord[-1] = vel[-1]
+        return WheelsetInputs(
+            time=t,
+            z=z,
+            velocity=vel,
+            chord_slope=chord,
+            speed_kmh=float(self.speed_kmh),
+            offsets=tuple(float(x) for x in d),  # type: ignore[arg-type]
+            start=float(s1_0),
+            source=profile.source,
+        )
+
+
 def required_length(params: VehicleParameters, speed_kmh: float, duration_s: float) -> float:
     """Profile length [m] a run needs: V T for the leading wheelset plus d₄ behind it.
 
@@ -220,11 +330,7 @@ def required_length(params: VehicleParameters, speed_kmh: float, duration_s: flo
     duration_s : float
         T [s].
     """
-    speed = check_speed_kmh(speed_kmh)
-    duration = float(duration_s)
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration_s = {duration_s!r}: must be a positive finite time in s")
-    return speed * duration + _offsets(params)[-1]
+    return WheelsetRun(params, speed_kmh).required_length(duration_s)
 
 
 def check_profile_length(
@@ -238,18 +344,7 @@ def check_profile_length(
     ValueError
         If it is shorter than :func:`required_length`, naming its source and last line.
     """
-    V = check_speed_kmh(speed_kmh)
-    duration = float(duration_s)
-    d4 = _offsets(params)[-1]
-    needed = profile.start + d4 + V * duration
-    if needed > profile.end * (1 + 1e-12) + 1e-9:
-        where = f", line {profile.last_line}" if profile.last_line is not None else ""
-        raise ValueError(
-            f"{profile.source}{where}: profile shorter than the run: it ends at "
-            f"s = {profile.end:.6g} m but {duration:.6g} s at {float(speed_kmh):.6g} km/h from "
-            f"s = {profile.start:.6g} m need s up to {needed:.6g} m "
-            f"(V T + wheelset spacing {d4:.6g} m)"
-        )
+    WheelsetRun(params, speed_kmh).check_covers(profile, duration_s)
 
 
 def wheelset_inputs(
@@ -258,7 +353,8 @@ def wheelset_inputs(
     profile: TrackProfile,
     time_s: ArrayLike,
 ) -> WheelsetInputs:
-    """Sample ``profile`` at the four wheelsets running at ``speed_kmh`` (exact delays).
+    """Sample ``profile`` at the four wheelsets running at ``speed_kmh`` (exact delays):
+    :meth:`WheelsetRun.inputs` of ``WheelsetRun(params, speed_kmh)``.
 
     Parameters
     ----------
@@ -274,35 +370,9 @@ def wheelset_inputs(
     Returns
     -------
     WheelsetInputs
-
-    Raises
-    ------
-    ValueError
-        If the profile is shorter than the run, naming its source and last line.
+        Raises ValueError if the profile is shorter than the run, as the method does.
     """
-    V = check_speed_kmh(speed_kmh)
-    t = np.asarray(time_s, dtype=float)
-    if t.ndim != 1 or t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
-        raise ValueError("time_s must be a strictly increasing 1-D array of ≥ 2 times from t = 0")
-    check_profile_length(params, speed_kmh, profile, float(t[-1]))
-    d = np.asarray(_offsets(params))
-    s1_0 = profile.start + d[-1]
-    s = s1_0 + V * t[:, None] - d[None, :]
-    z = profile(s)
-    vel = V * profile.gradient(s)
-    chord = np.empty_like(z)
-    chord[:-1] = np.diff(z, axis=0) / np.diff(t)[:, None]
-    chord[-1] = vel[-1]
-    return WheelsetInputs(
-        time=t,
-        z=z,
-        velocity=vel,
-        chord_slope=chord,
-        speed_kmh=float(speed_kmh),
-        offsets=tuple(float(x) for x in d),  # type: ignore[arg-type]
-        start=float(s1_0),
-        source=profile.source,
-    )
+    return WheelsetRun(params, speed_kmh).inputs(profile, time_s)
 
 
 def _number(cell: str) -> float | None:
@@ -380,87 +450,111 @@ def read_profile(path: str | Path, *, units: str | None = None) -> TrackProfile:
     """
     path = Path(path)
     option = _check_units(units, "units")
-    declared: tuple[str, int] | None = None  # (unit, line) found in the file
-    s: list[float] = []
-    z: list[float] = []
-    last = 0
-    header: int | None = None  # line of the header, if any
-    header_allowed = True
+    reader = _ProfileReader(path)
     with path.open(newline="", encoding="utf-8") as fh:
         for lineno, row in _rows(path, fh):
-            cells = [c.strip() for c in row]
-            if len(cells) == 1 and any(sep in cells[0] for sep in ";\t"):
-                sep = "';'" if ";" in cells[0] else "tab"
-                raise ValueError(
-                    f"{path}, line {lineno}: one column {cells[0]!r}: the file looks "
-                    f"{sep}-separated; a profile is comma-separated (distance [m], irregularity)"
-                )
-            if not any(cells) or cells[0].startswith("#"):
-                m = _UNIT_IN_COMMENT.search(",".join(cells)) if header_allowed else None
-                if m and declared is None:
-                    declared = (m.group(1).lower(), lineno)
-                continue
-            values = [_number(c) for c in cells[:2]]
-            # A header is a first line without any number in its first two cells.
-            is_header = header_allowed and all(v is None for v in values)
-            header_allowed = False
-            if is_header:
-                header = lineno
-                dist_unit = _header_unit(cells[0]) if cells else None
-                if dist_unit is not None and dist_unit != "m":
-                    raise ValueError(
-                        f"{path}, line {lineno}: distance column {cells[0]!r} is in "
-                        f"{dist_unit}: distances must be in metres"
-                    )
-                z_unit = _header_unit(cells[1]) if len(cells) > 1 else None
-                if z_unit is not None and z_unit not in PROFILE_UNITS:
-                    raise ValueError(
-                        f"{path}, line {lineno}: irregularity column {cells[1]!r} is in "
-                        f"{z_unit}: the irregularity must be in {' or '.join(PROFILE_UNITS)} "
-                        "(convert the column, or name its unit so)"
-                    )
-                if z_unit is not None and declared is None:
-                    declared = (z_unit, lineno)
-                continue
-            if len(cells) < 2 or cells[1] == "":  # (values has 2 entries from here on)
-                raise ValueError(
-                    f"{path}, line {lineno}: missing column: expected 2 values "
-                    f"(distance [m], irregularity [m]), got {len([c for c in cells if c])}"
-                )
-            for name, cell, value in zip(
-                ("distance", "irregularity"), cells[:2], values, strict=True
-            ):
-                if value is None:
-                    raise ValueError(
-                        f"{path}, line {lineno}: {name} {cell!r} is not a finite number"
-                    )
-            if s and values[0] <= s[-1]:  # type: ignore[operator]
-                raise ValueError(
-                    f"{path}, line {lineno}: distance {values[0]!r} m does not increase "
-                    f"(previous point is at {s[-1]!r} m)"
-                )
-            s.append(values[0])  # type: ignore[arg-type]
-            z.append(values[1])  # type: ignore[arg-type]
-            last = lineno
-    if not s:
-        if header is not None:
-            problem = f"no data rows after the header (line {header})"
-        else:  # nothing but blank lines and comments, if anything
-            problem = "file is empty"
-        raise ValueError(f"{path}: {problem}: a profile needs at least 4 points")
-    if len(s) < 4:
-        raise ValueError(f"{path}, line {last}: a profile needs at least 4 points, got {len(s)}")
-    scale = 1.0
-    if declared is not None:
-        scale = PROFILE_UNITS[declared[0]]
-        if option is not None and option != scale:
+            reader.line(lineno, [c.strip() for c in row])
+    return reader.profile(option, units)
+
+
+@dataclass
+class _ProfileReader:
+    """The state of :func:`read_profile` over the lines of one file: the points so far, the
+    header's line and the unit declared in the file (unit, line)."""
+
+    path: Path
+    s: list[float] = field(default_factory=list)
+    z: list[float] = field(default_factory=list)
+    last: int = 0
+    header: int | None = None
+    header_allowed: bool = True
+    declared: tuple[str, int] | None = None
+
+    def line(self, lineno: int, cells: list[str]) -> None:
+        """One CSV line: a comment (perhaps declaring the unit), the header, or a point."""
+        path = self.path
+        if len(cells) == 1 and any(sep in cells[0] for sep in ";\t"):
+            sep = "';'" if ";" in cells[0] else "tab"
             raise ValueError(
-                f"{path}, line {declared[1]}: the file declares the irregularity in "
-                f"{declared[0]}, but units = {units!r} was given"
+                f"{path}, line {lineno}: one column {cells[0]!r}: the file looks "
+                f"{sep}-separated; a profile is comma-separated (distance [m], irregularity)"
             )
-    elif option is not None:
-        scale = option
-    return TrackProfile(np.array(s), scale * np.array(z), source=str(path), last_line=last)
+        if not any(cells) or cells[0].startswith("#"):
+            m = _UNIT_IN_COMMENT.search(",".join(cells)) if self.header_allowed else None
+            if m and self.declared is None:
+                self.declared = (m.group(1).lower(), lineno)
+            return
+        values = [_number(c) for c in cells[:2]]
+        # A header is a first line without any number in its first two cells.
+        is_header = self.header_allowed and all(v is None for v in values)
+        self.header_allowed = False
+        if is_header:
+            self._header(lineno, cells)
+        else:
+            self._point(lineno, cells, values)
+
+    def _header(self, lineno: int, cells: list[str]) -> None:
+        path = self.path
+        self.header = lineno
+        dist_unit = _header_unit(cells[0]) if cells else None
+        if dist_unit is not None and dist_unit != "m":
+            raise ValueError(
+                f"{path}, line {lineno}: distance column {cells[0]!r} is in "
+                f"{dist_unit}: distances must be in metres"
+            )
+        z_unit = _header_unit(cells[1]) if len(cells) > 1 else None
+        if z_unit is not None and z_unit not in PROFILE_UNITS:
+            raise ValueError(
+                f"{path}, line {lineno}: irregularity column {cells[1]!r} is in "
+                f"{z_unit}: the irregularity must be in {' or '.join(PROFILE_UNITS)} "
+                "(convert the column, or name its unit so)"
+            )
+        if z_unit is not None and self.declared is None:
+            self.declared = (z_unit, lineno)
+
+    def _point(self, lineno: int, cells: list[str], values: list[float | None]) -> None:
+        path, s = self.path, self.s
+        if len(cells) < 2 or cells[1] == "":  # (values has 2 entries from here on)
+            raise ValueError(
+                f"{path}, line {lineno}: missing column: expected 2 values "
+                f"(distance [m], irregularity [m]), got {len([c for c in cells if c])}"
+            )
+        for name, cell, value in zip(("distance", "irregularity"), cells[:2], values, strict=True):
+            if value is None:
+                raise ValueError(f"{path}, line {lineno}: {name} {cell!r} is not a finite number")
+        if s and values[0] <= s[-1]:  # type: ignore[operator]
+            raise ValueError(
+                f"{path}, line {lineno}: distance {values[0]!r} m does not increase "
+                f"(previous point is at {s[-1]!r} m)"
+            )
+        s.append(values[0])  # type: ignore[arg-type]
+        self.z.append(values[1])  # type: ignore[arg-type]
+        self.last = lineno
+
+    def profile(self, option: float | None, units: str | None) -> TrackProfile:
+        """The profile read, in metres: at least 4 points, one unit (file or ``units``)."""
+        path, s, last, declared = self.path, self.s, self.last, self.declared
+        if not s:
+            if self.header is not None:
+                problem = f"no data rows after the header (line {self.header})"
+            else:  # nothing but blank lines and comments, if anything
+                problem = "file is empty"
+            raise ValueError(f"{path}: {problem}: a profile needs at least 4 points")
+        if len(s) < 4:
+            raise ValueError(
+                f"{path}, line {last}: a profile needs at least 4 points, got {len(s)}"
+            )
+        scale = 1.0
+        if declared is not None:
+            scale = PROFILE_UNITS[declared[0]]
+            if option is not None and option != scale:
+                raise ValueError(
+                    f"{path}, line {declared[1]}: the file declares the irregularity in "
+                    f"{declared[0]}, but units = {units!r} was given"
+                )
+        elif option is not None:
+            scale = option
+        return TrackProfile(np.array(s), scale * np.array(self.z), source=str(path), last_line=last)
 
 
 def _rows(path: Path, fh) -> Iterator[tuple[int, list[str]]]:
