@@ -268,7 +268,7 @@ def _cmd_system(args: argparse.Namespace) -> int:
     from .system.container import build_container_fmu
     from .system.ssp import connections, read_ssp, write_ssp
 
-    params = _load_params(args.params)
+    params = _with_carbody(_load_params(args.params), args.carbody)
     check_run(params, args.speed, args.duration, args.step)
     _check_controller_options(args)
     out = Path(args.out)
@@ -391,6 +391,7 @@ DEMO = {
 _SYSTEM_SETS = {
     **{k: v for k, v in DEMO.items() if k not in ("standard", "band_segment")},
     "fmu": None,
+    "carbody": None,  # the package's carbody FMU carries its carbody (docs/design.md §9.3)
 }
 #: Defaults of ``--gain`` and ``--force-limit`` with ``--controller skyhook``.
 SKYHOOK = {"gain": 40e3, "force_limit": 10e3}
@@ -884,6 +885,11 @@ def build_parser() -> argparse.ArgumentParser:
         "parameter values) and PACKAGE.fmu (one FMI 2.0 container FMU of all three).",
     )
     _add_system_options(p)
+    p.add_argument(
+        "--carbody",
+        metavar="FILE",
+        help=CARBODY_HELP + "; the package carries its carbody build of the native FMU",
+    )
     p.set_defaults(func=_cmd_system)
     p = sub.add_parser("demo", help="the main job: default vehicle, 200 km/h, 120 s, W_z table")
     _add_run_options(p, demo=True)

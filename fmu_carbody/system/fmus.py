@@ -277,14 +277,17 @@ def carbody_parameters(
     params: VehicleParameters | None = None, sensors: Sequence[float] | None = None
 ) -> dict[str, float | int]:
     """CarbodyVertical parameter values of a vehicle and of sensor positions in metres
-    (default 0, L/2, L), given to the FMU as ``sensor.fraction[i]`` = x_i / L."""
+    (default 0, L/2, L), given to the FMU as ``sensor.fraction[i]`` = x_i / L. For a vehicle
+    with a carbody description, the values of its carbody build: the description's own
+    parameters (:data:`~fmu_carbody.fmu.native.carbody.CARBODY_FIXED`) are calculated there,
+    not set (docs/design.md §7.1).
+
+    Raises
+    ------
+    ValueError
+        For a carbody beyond the native FMU's limits, or sensors outside the carbody.
+    """
     params = VehicleParameters() if params is None else params
-    if params.carbody is not None:
-        raise ValueError(
-            f"carbody {params.carbody.name!r}: the FMI system (SSP package, container FMU) "
-            "runs the uniform-beam CarbodyVertical FMU; a carbody description runs in the "
-            "host (fmu-carbody simulate --carbody FILE) and the analytic methods"
-        )
     real, integer = fmu_parameter_values(params)
     fractions, _ = sensor_fraction_values(sensors, params.carbody_length)
     return {**real, **integer, **fractions}

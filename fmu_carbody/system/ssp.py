@@ -59,10 +59,16 @@ from ..cosim.control import Skyhook
 from ..cosim.host import Controller, check_run
 from ..fmu import ensure_fmu
 from ..fmu.archive import write_zip
-from ..fmu.interface import INPUTS, parameters_from_values
+from ..fmu.interface import (
+    INPUTS,
+    SENSOR_FRACTIONS,
+    default_parameter_values,
+    parameters_from_values,
+)
 from ..fmu.native import linear as _linear
 from ..fmu.native import package
 from ..fmu.native import track as _track
+from ..fmu.native.carbody import CARBODY_FIXED, CARBODY_RESOURCE, read_carbody_resource
 from ..model.parameters import VehicleParameters
 from ..track import TrackProfile, synthesise_profile
 from ..track.profile import required_length
@@ -528,7 +534,8 @@ def write_ssp(
     profile = track if isinstance(track, TrackProfile) else None
     fmus = {
         "track": Path(ensure_track_fmu(2, cache_root, profile=profile)).read_bytes(),
-        "carbody": Path(ensure_fmu(cache_root=cache_root)).read_bytes(),
+        # A carbody description: its carbody build, cached by digest (docs/design.md §9.3).
+        "carbody": Path(ensure_fmu(cache_root=cache_root, carbody=params.carbody)).read_bytes(),
     }
     sources = dict(COMPONENTS)
     controller_inputs: tuple[str, ...] = ()
@@ -748,6 +755,41 @@ def _realisation(table: bytes, inputs: Sequence[str], where: str) -> DiscreteRea
         raise ValueError(f"{where}: {LINEAR_TABLE}: {exc}") from None
 
 
+def _carried_carbody(fmu: bytes) -> bytes | None:
+    """The carbody FMU's ``resources/carbody.bin`` (a carbody build), else None."""
+    with zipfile.ZipFile(io.BytesIO(fmu)) as inner:
+        name = f"resources/{CARBODY_RESOURCE}"
+        return inner.read(name) if name in inner.namelist() else None
+
+
+def _vehicle(
+    values: Mapping[str, float | int], carried: bytes | None, where: str, fmu: str
+) -> tuple[VehicleParameters, tuple[float, ...]]:
+    """The vehicle and sensor positions [m] of the carbody SSV; for a carbody build, with the
+    description its FMU carries (what every master runs, docs/design.md §9.3), whose own
+    parameters the SSV must not set (they are calculated there)."""
+    try:
+        params, sensors = parameters_from_values(values)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    if carried is None:
+        return params, sensors
+    fixed = [k for k in values if k in CARBODY_FIXED]
+    if fixed:
+        raise ValueError(
+            f"{where}: {fixed[0]} = {values[fixed[0]]!r}: the carbody FMU is a carbody build, "
+            f"whose {fixed[0]} is calculated from its resources/{CARBODY_RESOURCE}, not set"
+        )
+    carbody = read_carbody_resource(carried, f"{fmu}: resources/{CARBODY_RESOURCE}")
+    try:
+        params = params.with_carbody(carbody)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    start = default_parameter_values()
+    fractions = [float(values.get(p.name, start[p.name])) for p in SENSOR_FRACTIONS]
+    return params, tuple(f * carbody.length for f in fractions)
+
+
 def read_ssp(path: str | os.PathLike) -> SystemRun:
     """The run a package describes (its SSV values and default experiment), for the host.
 
@@ -788,6 +830,7 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
                         )
             for c, entry in fmus.items():
                 _check_fmu(zf.read(entry), f"{path}: {entry}", c)
+            carried = _carried_carbody(zf.read(fmus["carbody"]))
             controller_inputs: tuple[str, ...] = ()
             blob = table = None
             if "controller" in fmus:
@@ -864,10 +907,9 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
                 f"track.step = {track_step!r} s in {bindings['track']}: the track's chord slope "
                 "track.dz is over track.step, so both must be the master's step"
             )
-    try:
-        params, sensors = parameters_from_values(ssv["carbody"])
-    except ValueError as exc:
-        raise ValueError(f"{path}: {bindings['carbody']}: {exc}") from None
+    params, sensors = _vehicle(
+        ssv["carbody"], carried, f"{path}: {bindings['carbody']}", f"{path}: {fmus['carbody']}"
+    )
     for key, value in (
         ("bogie.half_spacing", params.bogie_half_spacing),
         ("bogie.half_wheelbase", params.half_wheelbase),

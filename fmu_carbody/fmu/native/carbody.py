@@ -56,6 +56,7 @@ __all__ = [
     "carbody_spec",
     "carbody_variables",
     "ensure_native_fmu",
+    "read_carbody_resource",
 ]
 
 MODEL_IDENTIFIER = "CarbodyVertical"
@@ -227,6 +228,69 @@ def carbody_resource(carbody: ModalCarbody) -> bytes:
     head = b"CVCARBD1" + struct.pack("<QQQQ", 1, cb.n_modes, len(stations), cb.n_equipment)
     body = head + doubles.tobytes()
     return body + struct.pack("<Q", _fnv1a64(body))
+
+
+def read_carbody_resource(data: bytes, where: str = CARBODY_RESOURCE) -> ModalCarbody:
+    """The carbody description of a carbody build's ``resources/carbody.bin`` (the layout of
+    :func:`carbody_resource`), for a host that runs what the FMU carries (docs/design.md §9.3).
+
+    The file holds the physics only: the result re-encodes to the same bytes, but its name is
+    ``where``, its equipment items are named ``equipment 1..E`` and it has no station masses.
+
+    Raises
+    ------
+    ValueError
+        Naming ``where`` and the rule: not a carbody.bin (magic, version), a size that does not
+        match its counts, a checksum that does not match, or a description that fails the
+        checks of :class:`~fmu_carbody.model.carbody.ModalCarbody`.
+    """
+    from ...model.carbody import TabulatedShapes
+    from ...model.equipment import Equipment
+
+    head = 8 + 4 * 8
+    if len(data) < head + 8 or data[:8] != b"CVCARBD1":
+        raise ValueError(f"{where}: not a carbody description (no CVCARBD1 header)")
+    version, n, s, e = struct.unpack("<QQQQ", data[8:head])
+    if version != 1:
+        raise ValueError(f"{where}: version {version}: this package reads version 1")
+    count = 6 + 3 * n + s + n * s + 4 * e
+    if n > MAX_CARBODY_MODES or s > MAX_CARBODY_STATIONS or e > MAX_CARBODY_EQUIPMENT:
+        raise ValueError(f"{where}: {n} modes, {s} stations, {e} items: beyond the C limits")
+    if len(data) != head + 8 * count + 8:
+        raise ValueError(f"{where}: {len(data)} bytes; its counts need {head + 8 * count + 8}")
+    if struct.unpack("<Q", data[-8:])[0] != _fnv1a64(data[:-8]):
+        raise ValueError(f"{where}: the checksum (FNV-1a 64) does not match: a damaged file")
+    v = np.frombuffer(data, dtype="<f8", count=count, offset=head).tolist()
+    rigid, modes = v[:6], v[6 : 6 + 3 * n]
+    at = 6 + 3 * n
+    stations, values = v[at : at + s], v[at + s : at + s + n * s]
+    items = v[at + s + n * s :]
+    length = rigid[2]
+    shapes = (
+        BeamShapes(length, n)
+        if s == 0
+        else TabulatedShapes(
+            tuple(stations), tuple(tuple(values[i * s : (i + 1) * s]) for i in range(n))
+        )
+    )
+    try:
+        return ModalCarbody(
+            mass=rigid[0],
+            pitch_inertia=rigid[1],
+            length=length,
+            centre_of_mass=rigid[3],
+            suspension_positions=(rigid[4], rigid[5]),
+            frequencies_hz=tuple(modes[0::3]),
+            damping_ratios=tuple(modes[1::3]),
+            modal_masses=tuple(modes[2::3]),
+            shapes=shapes,
+            equipment=tuple(
+                Equipment(*items[4 * j : 4 * j + 4], name=f"equipment {j + 1}") for j in range(e)
+            ),
+            name=where,
+        )
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
 
 
 def carbody_spec(carbody: ModalCarbody | None = None) -> NativeFmuSpec:
