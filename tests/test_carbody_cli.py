@@ -138,11 +138,9 @@ def test_study_carbody_factors_need_a_carbody_with_equipment(tmp_path, carbody_f
         parse_spec(
             {"study": {"positions": [1.0]}, "factors": {"equipment_mass": {"values": [1e3]}}}
         )
-    path, cb = carbody_file
+    _, cb = carbody_file
     write_carbody_toml(tmp_path / "bare.toml", cb.with_equipment(()))
     with pytest.raises(StudySpecError, match="has no suspended equipment"):
         _spec(tmp_path / "bare.toml", {"equipment_mass": {"values": [1e3]}})
-    with pytest.raises(StudySpecError, match="co-simulation study runs the uniform-beam FMU"):
-        _spec(path, {"speed_kmh": {"values": [200.0]}}, kind="cosim")
     with pytest.raises(StudySpecError, match=r"base\.carbody"):
         _spec(tmp_path / "missing.toml", {"speed_kmh": {"values": [200.0]}})

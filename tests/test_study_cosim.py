@@ -1,5 +1,7 @@
 """A co-simulation study in Dask workers equals fmu_carbody.cosim.host.simulate called directly."""
 
+import pytest
+
 from fmu_carbody.cosim.host import simulate
 from fmu_carbody.fmu import ensure_fmu
 from fmu_carbody.study import local_cluster, parse_spec, read_results, run_study
@@ -48,3 +50,52 @@ def test_cosim_study_in_workers_matches_simulate(tmp_path):
             assert got[i, x, "sperling_band"] == r.sperling(out, "band")
     # Different speeds and seeds give different rides (the points really were distinct runs).
     assert len({got[i, 12.25, "sperling"] for i in range(4)}) == 4
+
+
+def test_cosim_study_with_a_carbody_builds_each_description_once_and_agrees_with_analytic(
+    tmp_path, fmu_cache, host_only_native_builds, monkeypatch
+):
+    """A co-simulation study whose base has ``carbody = FILE`` (issue 17 §3): each point runs
+    the carbody build of its own description. An equipment factor changes the description
+    (one FMU build per value), a suspension factor is an FMU parameter (no build): 4 points, 2
+    builds, none in a task. Each point's W_z equals the analytic frequency method of the same
+    point within 2 %, the issue's tolerance for a co-simulation against the analytic methods
+    (tests/test_host.py): the periodic track makes a_w² over the window a harmonic sum of
+    B²|H|²S, and the 20 s window, the Tustin filter and the piecewise-linear track stay well
+    inside it."""
+    from pathlib import Path
+
+    from fmu_carbody.analysis import ride
+    from fmu_carbody.fmu.native import package
+
+    monkeypatch.setenv("FMU_CARBODY_CACHE", str(fmu_cache / "study_carbody"))
+    builds = []
+    real = package.build
+    monkeypatch.setattr(
+        package, "build", lambda spec, *a, **k: builds.append(spec) or real(spec, *a, **k)
+    )
+    toml = Path(__file__).resolve().parent.parent / "examples" / "data" / "fe_carbody.toml"
+    spec = parse_spec(
+        {
+            "study": {"kind": "cosim", "positions": [12.25, 3.5], "indices": ["sperling"]},
+            "base": {"carbody": str(toml), "speed_kmh": 250.0},
+            "cosim": {"duration_s": 34.0, "step_s": 0.002},
+            "factors": {
+                "equipment_mass": {"values": [2000.0, 5000.0]},
+                "secondary_damping": {"values": [20e3, 40e3]},
+            },
+        }
+    )
+    summary = run_study(spec, tmp_path / "run", scheduler="serial", progress=False)
+    assert summary.complete and summary.computed == 4 and summary.failed == 0, summary.text()
+    assert len(builds) == 2 and all(s.resources for s in builds)  # carbody builds, 2 only
+    t = read_results(tmp_path / "run").to_pydict()
+    got = {(p, x): v for p, x, v in zip(t["point"], t["position_m"], t["value"], strict=True)}
+    for i, point in enumerate(spec.points):
+        params = spec.resolve(point)["params"]
+        assert params.carbody.equipment[0].mass == point["equipment_mass"]
+        want = ride.sperling(params, 250.0, [12.25, 3.5], method="frequency")
+        for k, x in enumerate((12.25, 3.5)):
+            assert got[i, x] == pytest.approx(want[k], rel=0.02), (point, x)
+    # The factors really change the ride (distinct runs, not one FMU reused wrongly).
+    assert len({round(got[i, 12.25], 6) for i in range(4)}) == 4

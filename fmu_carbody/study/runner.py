@@ -121,7 +121,7 @@ def run_study(
         fn = functools.partial(_cosim_point, evaluator)
         batched, chunk = False, None
         if scheduler is None or scheduler == SERIAL:
-            _prepare_fmu(log)
+            _prepare_fmus(spec, log)
     summary = map_points(
         fn,
         spec.points,
@@ -156,13 +156,23 @@ def _write_study_files(spec: StudySpec, out: Path) -> None:
         _write_text(out / "design.csv", _design_csv(spec))
 
 
-def _prepare_fmu(log: Callable[[str], None] | None) -> None:
-    """Build the default FMU once here, so that local workers find it in the cache instead
-    of building it side by side."""
+def _prepare_fmus(spec: StudySpec, log: Callable[[str], None] | None) -> None:
+    """Build the FMUs of the study's points once here, so that local workers find them in the
+    cache instead of building them side by side: the default FMU, or the carbody build of
+    each distinct carbody description (cached by its digest; a factor that changes the
+    description, such as an equipment or EI factor, needs one build per value, one that is an
+    FMU parameter none; docs/design.md §8.3)."""
     from ..fmu import ensure_fmu
 
-    (log or print)("Preparing the vehicle FMU (built once, then cached) ...")
-    ensure_fmu()  # the host's default FMU (docs/design.md §6.5, §7.6)
+    carbodies = {}
+    for point in spec.points:
+        cb = spec.resolve(point)["params"].carbody
+        carbodies.setdefault(None if cb is None else cb.digest(), cb)
+    n = len(carbodies)
+    what = "the vehicle FMU" if n == 1 else f"{n} vehicle FMUs (one per carbody description)"
+    (log or print)(f"Preparing {what} (built once, then cached) ...")
+    for cb in carbodies.values():
+        ensure_fmu(carbody=cb)  # the host's FMU of each point (docs/design.md §6.5, §7.6)
 
 
 def sobol_table(spec: StudySpec, table: Any) -> str:

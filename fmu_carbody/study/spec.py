@@ -587,12 +587,6 @@ def _check_points(spec: StudySpec) -> None:
                     )
         if spec.kind == "cosim":
             c = spec.cosim
-            if p.carbody is not None:
-                raise StudySpecError(
-                    f"{spec.source}: cosim: carbody {p.carbody.name!r}: a co-simulation study "
-                    "runs the uniform-beam FMU; a carbody description runs in analytic studies "
-                    "and in the host (fmu-carbody simulate --carbody FILE)"
-                )
             try:
                 check_run(p, inputs["speed_kmh"], c["duration_s"], c["step_s"])
             except ValueError as exc:
