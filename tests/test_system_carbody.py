@@ -178,3 +178,40 @@ def test_simulate_system_refuses_a_carbody_option(tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path / "o")]) == 2
     assert "--carbody: the package" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_container_of_the_carbody_package_equals_the_host(package, host, tmp_path):
+    """The container FMU of the package (docs/design.md §9.5) carries the carbody build and
+    runs it as the host runs the package, to 1e-12: the carbody outputs taken back to the
+    left limits of the slope and force jumps with D of the carbody's own output maps (as
+    tests/test_system_container.py), and the forces. fmpy steps the container by h itself, as
+    the host does; libcosim's steps differ in the last bits, and the container differs from
+    its run by what the host does (module docstring)."""
+    from fmpy import read_model_description, simulate_fmu
+
+    from fmu_carbody.system.container import build_container_fmu
+    from fmu_carbody.system.run import simulate_system
+
+    container = build_container_fmu(package, tmp_path / "Carbody.fmu")
+    names = ["carbody.acc_centre", "sensor.acc[1]", "bogie1.acc", "carbody.z", "flex.q[1]"]
+    declared = {v.name: v for v in read_model_description(str(container)).modelVariables}
+    assert set(names) <= set(declared) and "carbody.mass" not in declared  # calculated there
+    got = simulate_fmu(
+        str(container),
+        stop_time=DURATION,
+        step_size=1e-3,
+        output_interval=1e-3,
+        output=[*names, "actuator.force[1]"],
+    )
+    ref = simulate_system(package, outputs=names)
+    run = read_ssp(package)
+    maps = {o.name: o for o in output_maps(VerticalVehicle(run.params), run.sensors)}
+    u = np.hstack([ref.inputs.z, ref.inputs.chord_slope, ref.forces])
+    jump = np.zeros_like(u)
+    jump[1:, 4:] = u[1:, 4:] - u[:-1, 4:]  # the slope and the forces jump; z does not
+    # Not the last row: the host repeats its last slope and forces there (no step follows).
+    for name in names:
+        left = got[name] - jump @ maps[name].D
+        assert _rel(left[:-1], ref.outputs[name][:-1]) <= 1e-12, name
+    assert _rel(got["actuator.force[1]"][:-1], ref.forces[:-1, 0]) <= 1e-12
