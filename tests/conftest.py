@@ -55,6 +55,26 @@ def native_fmu3(fmu_cache):
     return ensure_fmu(backend="native", fmi_version=3, cache_root=fmu_cache)
 
 
+def _carbody_data_fmu(fmu_cache, fmi_version: int):
+    from .native_support import carbody_fmu, fe_with_equipment
+
+    return carbody_fmu(fmu_cache, fe_with_equipment(12, 2), fmi_version)
+
+
+@pytest.fixture(scope="session")
+def carbody_data_fmu2(fmu_cache):
+    """A carbody build of the native FMU (docs/design.md §7.1), FMI 2.0, for this machine's
+    platform: the FE carbody of tests.native_support.fe_with_equipment, 12 modes and 2
+    suspended items, built once per session (cached by digest)."""
+    return _carbody_data_fmu(fmu_cache, 2)
+
+
+@pytest.fixture(scope="session")
+def carbody_data_fmu3(fmu_cache):
+    """The same carbody build, FMI 3.0."""
+    return _carbody_data_fmu(fmu_cache, 3)
+
+
 @pytest.fixture(scope="session")
 def pythonfmu_fmu(fmu_cache):
     """The pythonfmu FMU (CarbodyVertical_pythonfmu.fmu): the reference implementation."""

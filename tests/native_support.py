@@ -334,6 +334,26 @@ def carbody_fmu(cache: Path, carbody, fmi_version: int) -> Path:
     return package.ensure(spec, fmi_version, Path(cache), HOST_PLATFORMS[fmi_version])
 
 
+def fe_with_equipment(n_modes: int = 12, items: int = 2):
+    """A non-uniform FE carbody (softer ends, asymmetric suspension) with suspended items."""
+    from fmu_carbody.model.equipment import Equipment, tuned_equipment
+    from fmu_carbody.model.fe_beam import beam_carbody
+
+    cb = beam_carbody(
+        24.5,
+        bending_stiffness=(1.3e9, 2.2e9, 1.6e9),
+        mass_per_length=(1300.0, 1450.0, 1380.0),
+        breaks=(4.0, 19.0),
+        n_modes=n_modes,
+        suspension_positions=(3.2, 20.6),
+        n_elements=30,
+        name="FE test carbody",
+    )
+    eq = [tuned_equipment(cb, 1, 3000.0, 12.0, "converter")]
+    eq += [Equipment(1500.0, 2.0e6, 8.0e3, 17.5, "tank")][: items - 1]
+    return cb.with_equipment(eq[:items])
+
+
 def python_state_space(params: VehicleParameters, sensors):
     """(A, B, C, D) of the Python model with the FMU's output rows (the C core's reference)."""
     from fmu_carbody import VerticalVehicle

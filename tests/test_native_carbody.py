@@ -21,10 +21,15 @@ from fmu_carbody.carbody import load_carbody
 from fmu_carbody.fmu.interface import output_maps
 from fmu_carbody.fmu.native.carbody import carbody_resource
 from fmu_carbody.model.carbody import ModalCarbody
-from fmu_carbody.model.equipment import Equipment, tuned_equipment
-from fmu_carbody.model.fe_beam import beam_carbody
+from fmu_carbody.model.equipment import Equipment
 
-from .native_support import assert_rows_close, param_vector, ptr, python_state_space
+from .native_support import (
+    assert_rows_close,
+    fe_with_equipment,
+    param_vector,
+    ptr,
+    python_state_space,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "data"
@@ -54,23 +59,6 @@ def c_carbody_state_space(lib, params: VehicleParameters, sensors, data: bytes |
         C[: N_OUTPUTS * ns].reshape(N_OUTPUTS, ns),
         D.reshape(N_OUTPUTS, N_INPUTS),
     )
-
-
-def fe_with_equipment(n_modes: int = 12, items: int = 2) -> ModalCarbody:
-    """A non-uniform FE carbody (softer ends, asymmetric suspension) with suspended items."""
-    cb = beam_carbody(
-        24.5,
-        bending_stiffness=(1.3e9, 2.2e9, 1.6e9),
-        mass_per_length=(1300.0, 1450.0, 1380.0),
-        breaks=(4.0, 19.0),
-        n_modes=n_modes,
-        suspension_positions=(3.2, 20.6),
-        n_elements=30,
-        name="FE test carbody",
-    )
-    eq = [tuned_equipment(cb, 1, 3000.0, 12.0, "converter")]
-    eq += [Equipment(1500.0, 2.0e6, 8.0e3, 17.5, "tank")][: items - 1]
-    return cb.with_equipment(eq[:items])
 
 
 def carbodies():

@@ -16,6 +16,7 @@ from fmpy import read_model_description
 from fmpy.fmi3 import FMU3Slave
 
 from fmu_carbody.fmu.native import CARBODY, package
+from fmu_carbody.fmu.native.carbody import carbody_spec
 from fmu_carbody.fmu.native.controller import SKYHOOK
 from fmu_carbody.fmu.native.track import TRACK
 from fmu_carbody.system.fmus import linear_spec
@@ -25,6 +26,7 @@ from .native_support import (
     DATA,
     build_sanitized,
     extract_to,
+    fe_with_equipment,
     resource_dir,
     run_sanitized,
     slave,
@@ -40,7 +42,14 @@ SPECS = {
     "skyhook": SKYHOOK,
     "linear": linear_spec(linear_controller()),
 }
+#: The carbody build of 12 modes and 2 suspended items (issue 17 §4: everything of the
+#: conformance issue holds for it), in the tests that take one model at a time.
+CARBODY_DATA = carbody_spec(fe_with_equipment(12, 2))
+MODELS = {**SPECS, "carbody_data": CARBODY_DATA}
+#: The models of the one-model tests; the carbody build in the slow tier but for one cheap test.
+MODEL_PARAMS = [*SPECS, pytest.param("carbody_data", marks=pytest.mark.slow)]
 FIXTURE = {
+    "carbody_data": "carbody_data_fmu",
     "carbody": "native_fmu",
     "track": "track_fmu",
     "skyhook": "skyhook_fmu",
@@ -51,7 +60,13 @@ H = 1e-3
 #: The communication-point tolerance of docs/design.md §7.4: 16 ulp of |time| + h.
 TIME_ULPS = 16 * 2.220446049250313e-16
 #: Parameters that keep the track's synthesis small (its grid grows with the period).
-START = {"carbody": {}, "track": {"track.period": 80.0}, "skyhook": {}, "linear": {}}
+START = {
+    "carbody": {},
+    "carbody_data": {},
+    "track": {"track.period": 80.0},
+    "skyhook": {},
+    "linear": {},
+}
 
 
 def _fmu(request, model: str, fmi_version: int):
@@ -121,7 +136,7 @@ def test_instances_an_fmu_does_not_own_are_errors(
 # ------------------------------------------------------------------ memory that is not zeroed
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", FMI)
-@pytest.mark.parametrize("model", list(SPECS))
+@pytest.mark.parametrize("model", MODEL_PARAMS)
 def test_a_host_whose_memory_is_not_zeroed_changes_nothing(
     native_cache, tmp_path, monkeypatch, model, fmi_version
 ):
@@ -133,7 +148,7 @@ def test_a_host_whose_memory_is_not_zeroed_changes_nothing(
     and the time as the memory held them, and the track FMU's synthesis kept the harmonics
     outside the band from the memory."""
     src = tmp_path / "src"
-    c_files = package.stage_sources(SPECS[model], fmi_version, src)
+    c_files = package.stage_sources(MODELS[model], fmi_version, src)
     flags = [f"-DGARBAGE_FMI={fmi_version}"]
     if fmi_version == 3:
         flags.append("-Wl,--wrap=calloc")
@@ -144,19 +159,19 @@ def test_a_host_whose_memory_is_not_zeroed_changes_nothing(
         src,
         flags=flags,
     )
-    if SPECS[model].resources:
-        monkeypatch.setenv("FMU_TEST_RESOURCES", resource_dir(SPECS[model], tmp_path / "res"))
+    if MODELS[model].resources:
+        monkeypatch.setenv("FMU_TEST_RESOURCES", resource_dir(MODELS[model], tmp_path / "res"))
     run = run_sanitized([exe, 0xA5, 0xFF])
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     lines = [line for line in run.stdout.splitlines() if line.startswith("garbage:")]
     assert len(lines) == 4, run.stdout  # two fills, options off and on
-    n_variables = len(SPECS[model].variables())
+    n_variables = len(MODELS[model].variables())
     # 4 reads around initialisation, 270 steps and a restore: every variable each time.
     assert all(f": {n_variables * 275} values equal" in line for line in lines), run.stdout
 
 
 # ------------------------------------------------------------------ FMI 3 event mode
-@pytest.mark.parametrize("model", list(SPECS))
+@pytest.mark.parametrize("model", list(MODELS))
 def test_event_mode_used_is_refused_at_instantiation(request, model):
     """FMI 3.0 §4.2: eventModeUsed = true is allowed only with hasEventMode = true, otherwise
     the FMU must raise an error. Before, the FMU accepted it, and fmi3EnterStepMode (the way
@@ -227,7 +242,7 @@ def _refused(s, t: float, code: int) -> str:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", FMI)
-@pytest.mark.parametrize("model", list(SPECS))
+@pytest.mark.parametrize("model", MODEL_PARAMS)
 def test_a_step_from_another_time_is_an_error_and_changes_nothing(request, model, fmi_version):
     """After steps to t = 0.003 s, doStep from 42 s, from an earlier time (a retry without
     restoring a state), from 0, from a time 1e-9 s late or from NaN: Error naming both times,
@@ -256,7 +271,7 @@ def test_a_step_from_another_time_is_an_error_and_changes_nothing(request, model
 
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", FMI)
-@pytest.mark.parametrize("model", list(SPECS))
+@pytest.mark.parametrize("model", MODEL_PARAMS)
 def test_communication_points_within_16_ulp_are_the_fmus_time(request, model, fmi_version):
     """A communication point within 16 ulp of |time| + h of the FMU's time is its time (a
     master's rounding: fmpy's t_0 + k Δ, libcosim's nanoseconds); one twice that far is not.
@@ -303,7 +318,7 @@ def _copy_into(s, other, fmi_version: int, state):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", FMI)
-@pytest.mark.parametrize("model", list(SPECS))
+@pytest.mark.parametrize("model", MODEL_PARAMS)
 def test_a_restored_state_sets_the_time(request, model, fmi_version):
     """A state taken at t = 0.05 s and restored after steps to 0.1 s (in the same instance,
     and deserialised into a fresh one at 0): the next step starts at 0.05 s and retraces the
