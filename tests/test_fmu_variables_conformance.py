@@ -33,8 +33,11 @@ FMUS = [
     ("track_fmu", 3),
     ("skyhook_fmu", 2),
     ("skyhook_fmu", 3),
+    # A carbody build (issue 17 §4): 12 modes, 2 suspended items (tests.native_support).
+    pytest.param("carbody_data_fmu", 2, marks=pytest.mark.slow),
+    pytest.param("carbody_data_fmu", 3, marks=pytest.mark.slow),
 ]
-FMU_IDS = [f"{kind}-fmi{v}" for kind, v in FMUS]
+FMU_IDS = [f"{kind}-fmi{v}" for kind, v in (getattr(f, "values", f) for f in FMUS)]
 #: Parameter changes a user makes, per FMU (the first: none).
 CHANGES = {
     "native_fmu": [{}, {"carbody.length": 22.0}, {"carbody.length": 30.0, "flex.n_modes": 3}],
@@ -47,6 +50,12 @@ CHANGES = {
     "skyhook_fmu": [{}, {"skyhook.gain": 2e4}, {"skyhook.force_limit": 3e3}],
 }
 CHANGES["pythonfmu_fmu"] = CHANGES["native_fmu"]
+#: A carbody build's own parameters are calculated; the suspensions and sensors are tunable.
+CHANGES["carbody_data_fmu"] = [
+    {},
+    {"secondary.damping": 2.5e4},
+    {"bogie.half_wheelbase": 1.1, "sensor.fraction[2]": 0.3},
+]
 ERROR = 3  # fmi2Error, fmi3Error
 DBL_MAX = 1.7976931348623157e308
 

@@ -172,7 +172,28 @@ def carbody_variables(carbody: ModalCarbody | None = None) -> list[NativeVariabl
                 minimum=None,
                 maximum=None,
             )
+        elif v.name == "bogie.half_wheelbase":
+            out[vr] = dataclasses.replace(v, maximum=half_wheelbase_max(carbody))
     return out
+
+
+def half_wheelbase_max(carbody: ModalCarbody) -> float:
+    """The largest l_w [m] a carbody build accepts, declared as ``bogie.half_wheelbase``'s max
+    (the declared ranges are the enforced ones, docs/design.md §6.1): the C rules with the
+    description's fixed l_b = (x_s2 − x_s1)/2, x_s1, x_s2 and L, evaluated as C does
+    (l_w < l_b, x_s1 − l_w > 0, x_s2 + l_w < L)."""
+    x1, x2 = carbody.suspension_positions
+    lb, L = (x2 - x1) / 2.0, carbody.length
+
+    def accepted(lw: float) -> bool:
+        return lw < lb and x1 - lw > 0.0 and x2 + lw < L
+
+    lw = min(lb, x1, L - x2)
+    while not accepted(lw):
+        lw = float(np.nextafter(lw, 0.0))
+    while accepted(float(np.nextafter(lw, np.inf))):
+        lw = float(np.nextafter(lw, np.inf))
+    return lw
 
 
 def _fnv1a64(data: bytes) -> int:
