@@ -33,8 +33,20 @@ MODEL_BLOB = 688 + 9 * len(CARBODY.variables())
 N_HISTORY = MODEL_BLOB + 16
 
 
-def _fmu(request, fmi_version):
-    return request.getfixturevalue(f"native_fmu{fmi_version}")
+#: The beam FMU, and a carbody build (12 modes, 2 suspended items; issue 17 §4) in the slow
+#: tier: the tests that take ``kind`` run on both.
+KINDS = ["native_fmu", pytest.param("carbody_data_fmu", marks=pytest.mark.slow)]
+#: Per kind: a parameter fixed after initialisation, and parameter changes a user makes (a
+#: carbody build calculates carbody.mass and flex.n_modes from its description).
+FIXED = {"native_fmu": "carbody.mass", "carbody_data_fmu": "secondary.damping"}
+CHANGED = {
+    "native_fmu": ({"carbody.mass": 40_000.0, "flex.n_modes": 1}, {"flex.n_modes": 3}),
+    "carbody_data_fmu": ({"secondary.damping": 2.5e4, "bogie.half_wheelbase": 1.1}, {}),
+}
+
+
+def _fmu(request, fmi_version, kind="native_fmu"):
+    return request.getfixturevalue(f"{kind}{fmi_version}")
 
 
 def _status(call, *args):
@@ -96,9 +108,10 @@ def test_invalid_parameter_is_an_error_at_exit_initialisation(
         s.fmu.freeInstance()
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("fmi_version", FMI)
-def test_non_finite_initial_input_fails_initialisation_by_name(request, fmi_version):
-    s = slave(_fmu(request, fmi_version), fmi_version, init=False)
+def test_non_finite_initial_input_fails_initialisation_by_name(request, fmi_version, kind):
+    s = slave(_fmu(request, fmi_version, kind), fmi_version, init=False)
     try:
         if fmi_version == 2:  # fmu_driver.Slave returns the status of exitInitializationMode
             assert s.initialize({"actuator.force[2]": float("nan")}) == 3
@@ -112,8 +125,9 @@ def test_non_finite_initial_input_fails_initialisation_by_name(request, fmi_vers
 
 @pytest.mark.parametrize("fmi_version", FMI)
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
-def test_non_finite_input_is_discarded_and_leaves_the_state(request, fmi_version, bad):
-    path = _fmu(request, fmi_version)
+@pytest.mark.parametrize("kind", KINDS)
+def test_non_finite_input_is_discarded_and_leaves_the_state(request, fmi_version, bad, kind):
+    path = _fmu(request, fmi_version, kind)
     ref, s = slave(path, fmi_version, name="ref"), slave(path, fmi_version, name="bad")
     try:
         a = _steps(ref, 0, 20)
@@ -135,8 +149,9 @@ def test_non_finite_input_is_discarded_and_leaves_the_state(request, fmi_version
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", FMI)
 @pytest.mark.parametrize("h", [0.0, -1e-3, float("nan"), float("inf"), 1e300])
-def test_a_step_that_cannot_be_taken_is_discarded(request, fmi_version, h):
-    path = _fmu(request, fmi_version)
+@pytest.mark.parametrize("kind", ["native_fmu", "carbody_data_fmu"])
+def test_a_step_that_cannot_be_taken_is_discarded(request, fmi_version, h, kind):
+    path = _fmu(request, fmi_version, kind)
     ref, s = slave(path, fmi_version, name="ref"), slave(path, fmi_version, name="bad")
     try:
         a = _steps(ref, 0, 6)
@@ -158,9 +173,12 @@ def test_a_step_that_cannot_be_taken_is_discarded(request, fmi_version, h):
         s.close()
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("fmi_version", FMI)
-def test_wrong_state_calls_unknown_references_and_null_pointers_are_errors(request, fmi_version):
-    path = _fmu(request, fmi_version)
+def test_wrong_state_calls_unknown_references_and_null_pointers_are_errors(
+    request, fmi_version, kind
+):
+    path = _fmu(request, fmi_version, kind)
     s = slave(path, fmi_version, init=False)
     f = s.fmu
     c = f.component
@@ -182,7 +200,7 @@ def test_wrong_state_calls_unknown_references_and_null_pointers_are_errors(reque
         f.exitInitializationMode()
         set_real = f.setReal if fmi_version == 2 else f.setFloat64
         get_real = f.getReal if fmi_version == 2 else f.getFloat64
-        assert _status(set_real, [s.vr["carbody.mass"]], [1.0]) == 3  # fixed after init
+        assert _status(set_real, [s.vr[FIXED[kind]]], [1.0]) == 3  # fixed after init
         assert _status(set_real, [acc], [1.0]) == 3  # an output
         assert _status(set_real, [9999], [1.0]) == 3
         assert _status(get_real, [9999]) == 3
@@ -212,18 +230,19 @@ def test_wrong_state_calls_unknown_references_and_null_pointers_are_errors(reque
         errors = s.errors()
         assert any("must not be called in state" in e for e in errors)
         assert any("9999" in e for e in errors)
-        assert any("carbody.mass is a fixed parameter" in e for e in errors)
+        assert any(f"{FIXED[kind]} is a fixed parameter" in e for e in errors)
         assert any("carbody.acc_centre" in e and "not settable" in e for e in errors)
         assert s.step(0.0, 1e-3) == 0  # nothing of that harmed the instance
     finally:
         s.close()
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("fmi_version", FMI)
-def test_percent_in_logged_text_is_safe(request, fmi_version):
+def test_percent_in_logged_text_is_safe(request, fmi_version, kind):
     """FMI 2 hosts format messages printf-style: every % arrives doubled. FMI 3 messages are
     plain text and arrive as they are."""
-    s = slave(_fmu(request, fmi_version), fmi_version)
+    s = slave(_fmu(request, fmi_version, kind), fmi_version)
     try:
         assert _status(s.fmu.setDebugLogging, True, ["100%s %d %n"]) == 3
         message = s.errors()[-1]
@@ -236,10 +255,11 @@ def test_percent_in_logged_text_is_safe(request, fmi_version):
         assert "100%s %d %n" in message
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("fmi_version", FMI)
-def test_reset_restores_a_clean_instance(request, fmi_version):
-    path = _fmu(request, fmi_version)
-    s = slave(path, fmi_version, start={"carbody.mass": 40_000.0, "flex.n_modes": 1})
+def test_reset_restores_a_clean_instance(request, fmi_version, kind):
+    path = _fmu(request, fmi_version, kind)
+    s = slave(path, fmi_version, start=CHANGED[kind][0])
     try:
         first = _steps(s, 0, 30)
         s.fmu.reset()
@@ -257,9 +277,10 @@ def test_reset_restores_a_clean_instance(request, fmi_version):
 
 @pytest.mark.parametrize("fmi_version", FMI)
 @pytest.mark.parametrize("serialise", [False, True], ids=["get-set", "serialise"])
-def test_restored_state_continues_bit_identically(request, fmi_version, serialise):
-    path = _fmu(request, fmi_version)
-    s = slave(path, fmi_version, start={"flex.n_modes": 3, "sensor.fraction[1]": 0.25})
+@pytest.mark.parametrize("kind", KINDS)
+def test_restored_state_continues_bit_identically(request, fmi_version, serialise, kind):
+    path = _fmu(request, fmi_version, kind)
+    s = slave(path, fmi_version, start={**CHANGED[kind][1], "sensor.fraction[1]": 0.25})
     try:
         _steps(s, 0, 100)
         s.set({"actuator.force[1]": 2e3})  # a state taken after an input was set
@@ -268,7 +289,7 @@ def test_restored_state_continues_bit_identically(request, fmi_version, serialis
         blob = _serialise(s, fmi_version, state) if serialise else None
         straight = _steps(s, 100, 200)
         if serialise:  # into a *new* instance with other parameters
-            other = slave(path, fmi_version, name="other", start={"flex.n_modes": 1})
+            other = slave(path, fmi_version, name="other", start=CHANGED[kind][0])
             _set_state(other, fmi_version, _deserialise(other, fmi_version, blob))
             assert other.get(OUT) == outputs
             resumed = _steps(other, 100, 200)
@@ -353,9 +374,10 @@ def test_malformed_states_are_errors_and_change_nothing(request, fmi_version, na
         ref.close()
 
 
+@pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("fmi_version", FMI)
-def test_states_of_other_instances_are_refused(request, fmi_version):
-    path = _fmu(request, fmi_version)
+def test_states_of_other_instances_are_refused(request, fmi_version, kind):
+    path = _fmu(request, fmi_version, kind)
     a, b = slave(path, fmi_version, name="a"), slave(path, fmi_version, name="b")
     try:
         state = _get_state(a, fmi_version)
