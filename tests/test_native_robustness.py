@@ -541,21 +541,32 @@ def test_fmi3_time_variable_reads_the_current_time(native_fmu3):
 # ------------------------------------------------------------------ sanitizer fuzz
 @pytest.mark.slow
 @pytest.mark.parametrize("fmi_version", FMI)
+@pytest.mark.parametrize("kind", ["native_fmu", "carbody_data_fmu"])
 def test_call_sequence_fuzz_under_address_and_undefined_sanitizers(
-    native_cache, tmp_path, fmi_version
+    native_cache, tmp_path, monkeypatch, fmi_version, kind
 ):
     """100 000 random FMI calls (wrong states, NaNs, absurd steps, communication points that
     are not the FMU's time, NULL pointers, corrupted states) against an ASan + UBSan build:
     the oracle in tests/data/native_fuzz.c checks every status; any sanitizer report aborts
-    the run."""
+    the run. Also for a carbody build (12 modes, 2 suspended items, its resources/ given at
+    instantiation), whose calculated parameters are an Error to set."""
+    spec, flags = CARBODY, [f"-DFUZZ_FMI={fmi_version}"]
+    if kind == "carbody_data_fmu":
+        from fmu_carbody.fmu.native.carbody import carbody_spec
+
+        from .native_support import fe_with_equipment, resource_dir
+
+        spec = carbody_spec(fe_with_equipment(12, 2))
+        flags.append("-DFUZZ_CARBODY_DATA=1")
+        monkeypatch.setenv("FMU_TEST_RESOURCES", resource_dir(spec, tmp_path / "res"))
     src = tmp_path / "src"
-    c_files = package.stage_sources(CARBODY, fmi_version, src)
+    c_files = package.stage_sources(spec, fmi_version, src)
     exe = build_sanitized(
         native_cache,
-        f"native_fuzz{fmi_version}",
+        f"native_fuzz{fmi_version}" + ("_data" if spec is not CARBODY else ""),
         [DATA / "native_fuzz.c", *c_files],
         src,
-        flags=[f"-DFUZZ_FMI={fmi_version}"],
+        flags=flags,
     )
     run = run_sanitized([exe, 20 + fmi_version, 100000])
     assert run.returncode == 0, run.stderr[-3000:]

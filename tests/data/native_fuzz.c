@@ -6,6 +6,10 @@
  * few instances and checks every returned status against an oracle of the rules of
  * docs/design.md §7.4. Prints "fuzz: N calls ok" and exits 0, or names the first mismatch
  * and exits 1. Usage: native_fuzz SEED N
+ *
+ * With FUZZ_CARBODY_DATA = 1: a carbody build (docs/design.md §7.1) whose resources/ directory
+ * is FMU_TEST_RESOURCES (ending in '/'); its description's parameters (flex.n_modes here) are
+ * calculated, so setting them is an Error in every state, and the knobs are tunable ones.
  */
 #include <math.h>
 #include <stdint.h>
@@ -77,6 +81,25 @@ typedef struct {
     int n;
     double values[4];
 } knob;
+#ifndef FUZZ_CARBODY_DATA
+#define FUZZ_CARBODY_DATA 0
+#endif
+#if FUZZ_CARBODY_DATA
+/* The same roles by index: [0] 3 values, 1 valid; [4] its second invalid; [5] the Integer
+ * flex.n_modes, calculated here; [6] the Boolean slope estimate. l_w = 4 m puts the outer
+ * wheelset ahead of the carbody (x_s1 = 3.2 m, tests.native_support.fe_with_equipment). */
+static const knob KNOBS[] = {
+    {VR_SECONDARY_DAMPING, 0, 3, {2.0e4, -5.0, NAN}},
+    {VR_PRIMARY_DAMPING, 0, 2, {10.0, -1.0}},
+    {VR_BOGIE_HALF_WHEELBASE, 0, 2, {1.5, 4.0}},
+    {VR_SENSOR_FRACTION_3, 0, 3, {0.75, 1.5, INFINITY}},
+    {VR_SENSOR_FRACTION_1, 0, 2, {0.05, -0.5}},
+    {VR_FLEX_N_MODES, 1, 4, {0.0, 4.0, 5.0, -1.0}},
+    {VR_TRACK_ESTIMATE_SLOPE, 2, 2, {0.0, 1.0}}, /* both valid */
+};
+#define CALCULATED(k) ((k) == 5)
+#else
+#define CALCULATED(k) 0
 static const knob KNOBS[] = {
     {VR_CARBODY_MASS, 0, 3, {40000.0, -5.0, NAN}},
     {VR_PRIMARY_DAMPING, 0, 2, {10.0, -1.0}},
@@ -86,6 +109,7 @@ static const knob KNOBS[] = {
     {VR_FLEX_N_MODES, 1, 4, {0.0, 4.0, 5.0, -1.0}},
     {VR_TRACK_ESTIMATE_SLOPE, 2, 2, {0.0, 1.0}}, /* both valid */
 };
+#endif
 #define N_KNOBS ((int)(sizeof KNOBS / sizeof KNOBS[0]))
 #define N_INPUTS 10
 
@@ -174,7 +198,8 @@ static int writable(int phase) {
 #define STATUS int
 static void *instantiate(int good_token) {
     return fmi3InstantiateCoSimulation("fuzz%s", good_token ? FMU_INSTANTIATION_TOKEN : "{x}",
-                                       NULL, 0, pick(2), 0, 0, NULL, 0, NULL, logger, NULL);
+                                       getenv("FMU_TEST_RESOURCES"), 0, pick(2), 0, 0, NULL, 0,
+                                       NULL, logger, NULL);
 }
 static void free_instance(void *c) { fmi3FreeInstance(c); }
 static int enter_init(void *c, double t0) { return fmi3EnterInitializationMode(c, 0, 0, t0, 0, 0); }
@@ -214,10 +239,18 @@ static int debug_logging(void *c, int on, size_t n, const char *const *cats) {
     return fmi3SetDebugLogging(c, on, n, cats);
 }
 #else
+/* FMU_TEST_RESOURCES as a file URI (a carbody build reads its description there). */
+static const char *location(void) {
+    static char uri[4200];
+    const char *dir = getenv("FMU_TEST_RESOURCES");
+    if (!dir) return NULL;
+    snprintf(uri, sizeof uri, "file://%s", dir);
+    return uri;
+}
 static void *instantiate(int good_token) {
     return fmi2Instantiate("fuzz%s", fmi2CoSimulation,
-                           good_token ? FMU_INSTANTIATION_TOKEN : "{x}", NULL, &callbacks, 0,
-                           pick(2));
+                           good_token ? FMU_INSTANTIATION_TOKEN : "{x}", location(), &callbacks,
+                           0, pick(2));
 }
 static void free_instance(void *c) { fmi2FreeInstance(c); }
 static int enter_init(void *c, double t0) {
@@ -284,12 +317,14 @@ static size_t corrupt(unsigned char *dst, const blob *b) {
             reseal(dst, n);
             return n;
         default:
-            /* flex.n_modes = 7 in an initialised state */
+            /* flex.n_modes = 7 in an initialised state; in a carbody build, whose flex.n_modes
+             * is calculated from its description (its slot unused), secondary.damping = -7 */
             if (b->phase == STEP || b->phase == TERMINATED) {
-                double seven = 7.0;
+                double seven = FUZZ_CARBODY_DATA ? -7.0 : 7.0;
                 uint64_t bits;
                 memcpy(&bits, &seven, 8);
-                size_t off = 176 + 512 + 8 * VR_FLEX_N_MODES;
+                unsigned vr = FUZZ_CARBODY_DATA ? VR_SECONDARY_DAMPING : VR_FLEX_N_MODES;
+                size_t off = 176 + 512 + 8 * (size_t)vr;
                 for (int i = 0; i < 8; i++) dst[off + i] = (unsigned char)(bits >> (8 * i));
                 reseal(dst, n);
                 return n;
@@ -418,7 +453,7 @@ static void one_call(void) {
             } else {
                 r = set_real(c, &vr, 1, &KNOBS[k].values[choice]);
             }
-            int ok = s->phase == INSTANTIATED || s->phase == INIT;
+            int ok = (s->phase == INSTANTIATED || s->phase == INIT) && !CALCULATED(k);
             expect("set parameter", r, ok ? OK : ERROR, 1);
             if (ok) s->values.choice[k] = choice;
             break;
