@@ -86,10 +86,10 @@ def _instance_functions(fmi_version: int) -> set[str]:
 
 def _sanitized_libraries(cache, tmp_path, fmi_version: int) -> list:
     libs = []
-    for model, spec in SPECS.items():
+    for model, spec in MODELS.items():
         src = tmp_path / f"{model}{fmi_version}"
         c_files = package.stage_sources(spec, fmi_version, src)
-        name = f"lib{spec.model_identifier}{fmi_version}.so"
+        name = f"lib{model}_{spec.model_identifier}{fmi_version}.so"
         libs.append(build_sanitized(cache, name, c_files, src, flags=["-shared", "-fPIC"]))
     return libs
 
@@ -97,7 +97,7 @@ def _sanitized_libraries(cache, tmp_path, fmi_version: int) -> list:
 def _shipped_libraries(request, tmp_path, fmi_version: int) -> list:
     platform = "linux64" if fmi_version == 2 else "x86_64-linux"
     libs = []
-    for model, spec in SPECS.items():
+    for model, spec in MODELS.items():
         root = extract_to(_fmu(request, model, fmi_version), tmp_path / f"{model}{fmi_version}")
         libs.append(root / "binaries" / platform / f"{spec.model_identifier}.so")
     return libs
@@ -107,29 +107,34 @@ def _shipped_libraries(request, tmp_path, fmi_version: int) -> list:
 @pytest.mark.parametrize("fmi_version", FMI)
 @pytest.mark.parametrize("binaries", ["sanitized", "shipped"])
 def test_instances_an_fmu_does_not_own_are_errors(
-    request, native_cache, tmp_path, fmi_version, binaries
+    request, native_cache, tmp_path, monkeypatch, fmi_version, binaries
 ):
     """Every function of each of the four FMUs that takes an instance, handed NULL, one of
     its own instances already freed, a live instance of each other FMU (before: their shared
     tag let CarbodyVertical's fmi2GetReal read far past a TrackIrregularity instance), a
     pointer into unmapped memory and one to memory that is no instance: Error (FreeInstance:
     nothing), nothing written, no sanitizer report; the foreign instances still work in their
-    own FMU. The binaries: ASan + UBSan builds of the sources, and the shipped ones."""
+    own FMU. The binaries: ASan + UBSan builds of the sources, and the shipped ones. With the
+    four a carbody build (12 modes, 2 suspended items), given its resources/: an instance of
+    the beam FMU, the same model identifier, is foreign to it too."""
     if binaries == "sanitized":
         libs = _sanitized_libraries(native_cache, tmp_path, fmi_version)
     else:
         libs = _shipped_libraries(request, tmp_path, fmi_version)
     host = build_sanitized(native_cache, "foreign_host", [DATA / "foreign_host.c"], DATA)
     args = [host, fmi_version]
-    for lib, spec in zip(libs, SPECS.values(), strict=True):
+    for i, (lib, spec) in enumerate(zip(libs, MODELS.values(), strict=True)):
         args += [lib, package.guid(spec)]
+        if spec.resources:
+            res = resource_dir(spec, tmp_path / f"res{i}")
+            monkeypatch.setenv(f"FMU_TEST_RESOURCES_{i}", res)
     run = run_sanitized(args)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     listed = run.stdout.split("functions:")[1].splitlines()[0].split()
     assert sorted(listed) == sorted(_instance_functions(fmi_version))
     n_functions = len(listed)
     # Per FMU: NULL, freed, unmapped, not an instance, and the other FMUs' instances.
-    n = len(SPECS)
+    n = len(MODELS)
     assert f"foreign: {n * (4 + n - 1) * n_functions} calls ok" in run.stdout, run.stdout[-2000:]
 
 

@@ -9,7 +9,9 @@
  * binaries too, or the shipped ones): reading freed or unmapped memory is a report.
  * Prints the functions called ("functions: ..."), then "foreign: N calls ok" and exits 0, or
  * names every mismatch and exits 1.
- * Usage: foreign_host FMI LIBRARY TOKEN [LIBRARY TOKEN ...]
+ * Usage: foreign_host FMI LIBRARY TOKEN [LIBRARY TOKEN ...]; FMU_TEST_RESOURCES_<i> (i from 0,
+ * ending in '/'): the resources/ directory of the i-th FMU, for one that reads its data there
+ * (a carbody build).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -21,7 +23,7 @@
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
-#define MAX_FMUS 4
+#define MAX_FMUS 5
 #define SENTINEL 0xC3 /* every byte of the caller's buffers before and after the calls */
 
 static long calls, mismatches;
@@ -85,9 +87,12 @@ static void fmi2_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Statu
 }
 static const fmi2CallbackFunctions FMI2_CALLBACKS = {fmi2_logger, calloc, free, NULL, NULL};
 
-static void *fmi2_new(void *lib, const char *token) {
+static void *fmi2_new(void *lib, const char *token, const char *resources) {
+    static char uri[4200];
     fmi2InstantiateTYPE *inst = (fmi2InstantiateTYPE *)need(lib, "fmi2Instantiate");
-    return inst("foreign", fmi2CoSimulation, token, NULL, &FMI2_CALLBACKS, fmi2False, fmi2False);
+    if (resources) snprintf(uri, sizeof uri, "file://%s", resources);
+    return inst("foreign", fmi2CoSimulation, token, resources ? uri : NULL, &FMI2_CALLBACKS,
+                fmi2False, fmi2False);
 }
 
 /* Call the function name of lib (resolved by F) with the arguments: Error, nothing written. */
@@ -164,10 +169,10 @@ static void fmi3_logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3Stri
     (void)env, (void)status, (void)category, (void)message;
 }
 
-static void *fmi3_new(void *lib, const char *token) {
+static void *fmi3_new(void *lib, const char *token, const char *resources) {
     fmi3InstantiateCoSimulationTYPE *inst =
         (fmi3InstantiateCoSimulationTYPE *)need(lib, "fmi3InstantiateCoSimulation");
-    return inst("foreign", token, NULL, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0, NULL,
+    return inst("foreign", token, resources, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0, NULL,
                 fmi3_logger, NULL);
 }
 
@@ -270,7 +275,7 @@ int main(int argc, char **argv) {
         return 2;
     }
     int fmi = atoi(argv[1]), n = (argc - 2) / 2;
-    void *(*make)(void *, const char *) = fmi == 3 ? fmi3_new : fmi2_new;
+    void *(*make)(void *, const char *, const char *) = fmi == 3 ? fmi3_new : fmi2_new;
     void (*all)(void *, void *, const char *) = fmi == 3 ? fmi3_all : fmi2_all;
     int (*alive)(void *, void *) = fmi == 3 ? fmi3_alive : fmi2_alive;
     void (*release)(void *, void *) = fmi == 3 ? fmi3_free : fmi2_free;
@@ -282,10 +287,16 @@ int main(int argc, char **argv) {
             return 2;
         }
     }
-    /* Live instances first, then the freed ones: no later allocation reuses a freed block. */
-    for (int i = 0; i < n; i++) live[i] = make(lib[i], argv[3 + 2 * i]);
+    const char *resources[MAX_FMUS];
     for (int i = 0; i < n; i++) {
-        freed[i] = make(lib[i], argv[3 + 2 * i]);
+        char key[32];
+        snprintf(key, sizeof key, "FMU_TEST_RESOURCES_%d", i);
+        resources[i] = getenv(key);
+    }
+    /* Live instances first, then the freed ones: no later allocation reuses a freed block. */
+    for (int i = 0; i < n; i++) live[i] = make(lib[i], argv[3 + 2 * i], resources[i]);
+    for (int i = 0; i < n; i++) {
+        freed[i] = make(lib[i], argv[3 + 2 * i], resources[i]);
         if (!live[i] || !freed[i]) {
             printf("instantiation of %s failed\n", argv[2 + 2 * i]);
             return 2;
