@@ -52,6 +52,7 @@ def test_cosim_study_in_workers_matches_simulate(tmp_path):
     assert len({got[i, 12.25, "sperling"] for i in range(4)}) == 4
 
 
+@pytest.mark.slow
 def test_cosim_study_with_a_carbody_builds_each_description_once_and_agrees_with_analytic(
     tmp_path, fmu_cache, host_only_native_builds, monkeypatch
 ):
