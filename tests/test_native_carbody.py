@@ -255,14 +255,13 @@ def test_carbody_fmu_equals_lsim_of_the_python_state_space(
 # ---------------------------------------------------------------------------- host and CLI
 @pytest.mark.slow
 def test_cli_build_and_host_run_a_carbody_and_refuse_a_mismatch(
-    tmp_path, fmu_cache, host_only_native_builds, monkeypatch
+    tmp_path, fmu_cache, native_fmu2, host_only_native_builds, monkeypatch
 ):
     """``fmu-carbody build --carbody FILE`` writes a carbody build; the host runs a vehicle
     with that carbody in it and in its own cached build with the same bits; an FMU that does
     not carry the vehicle's carbody is refused before anything runs."""
     from fmu_carbody.cli import main
     from fmu_carbody.cosim.host import simulate
-    from fmu_carbody.fmu import ensure_fmu
 
     monkeypatch.setenv("FMU_CARBODY_CACHE", str(fmu_cache))
     toml = EXAMPLE / "fe_carbody.toml"
@@ -282,7 +281,9 @@ def test_cli_build_and_host_run_a_carbody_and_refuse_a_mismatch(
         assert np.array_equal(a.outputs[name], b.outputs[name])
         assert np.abs(a.outputs[name]).max() > 0
     with pytest.raises(ValueError, match="was not built with carbody"):
-        simulate(fmu_path=ensure_fmu(cache_root=fmu_cache), **run, **kw)
+        # The session's beam FMU (every platform): an ensure_fmu here, with native builds for
+        # this machine only, could cache a one-platform beam FMU for the whole session.
+        simulate(fmu_path=native_fmu2, **run, **kw)
     with pytest.raises(ValueError, match="but the vehicle is the uniform beam"):
         simulate(fmu_path=built, **{**run, "params": VehicleParameters()}, **kw)
     with pytest.raises(ValueError, match="native FMU only"):

@@ -108,7 +108,7 @@ def test_host_run_of_the_package_equals_lsim_of_the_python_state_space(host, pac
 
 
 @pytest.mark.slow
-def test_libcosim_runs_the_carbody_package_like_the_host(package, host):
+def test_libcosim_runs_the_carbody_package_like_the_host(package, host, fmu_cache):
     platforms.libcosim()
     from fmu_carbody.system.run import run_libcosim
 
@@ -117,7 +117,7 @@ def test_libcosim_runs_the_carbody_package_like_the_host(package, host):
         assert _rel(lc.outputs[name], host.outputs[name]) <= 5e-9, name
     assert _rel(lc.forces[:-1], host.forces[:-1]) <= 5e-9
     # The carbody matters: the beam's package gives another ride on the same track.
-    beam = write_ssp(package.with_name("Beam.ssp"), duration_s=DURATION)
+    beam = write_ssp(package.with_name("Beam.ssp"), duration_s=DURATION, cache_root=fmu_cache)
     from fmu_carbody.system.run import simulate_system
 
     other = simulate_system(beam, outputs=RECORDED)
