@@ -215,3 +215,22 @@ def test_container_of_the_carbody_package_equals_the_host(package, host, tmp_pat
         left = got[name] - jump @ maps[name].D
         assert _rel(left[:-1], ref.outputs[name][:-1]) <= 1e-12, name
     assert _rel(got["actuator.force[1]"][:-1], ref.forces[:-1, 0]) <= 1e-12
+
+
+@pytest.mark.slow
+def test_fmpy_ssp_master_runs_the_carbody_package_and_agrees_after_its_start(package, host):
+    """fmpy's simulate_ssp starts the carbody on a flat track (docs/design.md §9.3): a start
+    transient that decays like the slowest mode, e^(−t/τ) with τ ≈ 0.7 s here (measured 6e-7
+    of the signal at 10 s, 4e-9 at 14 s), after which the run equals the host's."""
+    from fmu_carbody.system.run import run_fmpy_ssp
+
+    fm = run_fmpy_ssp(package, outputs=RECORDED)
+
+    def rel(name, start):  # from sample `start` on, of the largest value of the whole run
+        a, b = fm.outputs[name], host.outputs[name]
+        return float(np.abs(a[start:] - b[start:]).max() / np.abs(b).max())
+
+    for name in RECORDED:
+        assert rel(name, 14000) <= 1e-8, name
+        assert rel(name, 10000) > 30 * rel(name, 14000), name  # it decays: a transient
+    assert rel("carbody.acc_centre", 0) > 0.1  # the start transient is real
