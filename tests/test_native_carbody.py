@@ -21,10 +21,15 @@ from fmu_carbody.carbody import load_carbody
 from fmu_carbody.fmu.interface import output_maps
 from fmu_carbody.fmu.native.carbody import carbody_resource
 from fmu_carbody.model.carbody import ModalCarbody
-from fmu_carbody.model.equipment import Equipment, tuned_equipment
-from fmu_carbody.model.fe_beam import beam_carbody
+from fmu_carbody.model.equipment import Equipment
 
-from .native_support import assert_rows_close, param_vector, ptr, python_state_space
+from .native_support import (
+    assert_rows_close,
+    fe_with_equipment,
+    param_vector,
+    ptr,
+    python_state_space,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "data"
@@ -54,23 +59,6 @@ def c_carbody_state_space(lib, params: VehicleParameters, sensors, data: bytes |
         C[: N_OUTPUTS * ns].reshape(N_OUTPUTS, ns),
         D.reshape(N_OUTPUTS, N_INPUTS),
     )
-
-
-def fe_with_equipment(n_modes: int = 12, items: int = 2) -> ModalCarbody:
-    """A non-uniform FE carbody (softer ends, asymmetric suspension) with suspended items."""
-    cb = beam_carbody(
-        24.5,
-        bending_stiffness=(1.3e9, 2.2e9, 1.6e9),
-        mass_per_length=(1300.0, 1450.0, 1380.0),
-        breaks=(4.0, 19.0),
-        n_modes=n_modes,
-        suspension_positions=(3.2, 20.6),
-        n_elements=30,
-        name="FE test carbody",
-    )
-    eq = [tuned_equipment(cb, 1, 3000.0, 12.0, "converter")]
-    eq += [Equipment(1500.0, 2.0e6, 8.0e3, 17.5, "tank")][: items - 1]
-    return cb.with_equipment(eq[:items])
 
 
 def carbodies():
@@ -267,14 +255,13 @@ def test_carbody_fmu_equals_lsim_of_the_python_state_space(
 # ---------------------------------------------------------------------------- host and CLI
 @pytest.mark.slow
 def test_cli_build_and_host_run_a_carbody_and_refuse_a_mismatch(
-    tmp_path, fmu_cache, host_only_native_builds, monkeypatch
+    tmp_path, fmu_cache, native_fmu2, host_only_native_builds, monkeypatch
 ):
     """``fmu-carbody build --carbody FILE`` writes a carbody build; the host runs a vehicle
     with that carbody in it and in its own cached build with the same bits; an FMU that does
     not carry the vehicle's carbody is refused before anything runs."""
     from fmu_carbody.cli import main
     from fmu_carbody.cosim.host import simulate
-    from fmu_carbody.fmu import ensure_fmu
 
     monkeypatch.setenv("FMU_CARBODY_CACHE", str(fmu_cache))
     toml = EXAMPLE / "fe_carbody.toml"
@@ -294,7 +281,9 @@ def test_cli_build_and_host_run_a_carbody_and_refuse_a_mismatch(
         assert np.array_equal(a.outputs[name], b.outputs[name])
         assert np.abs(a.outputs[name]).max() > 0
     with pytest.raises(ValueError, match="was not built with carbody"):
-        simulate(fmu_path=ensure_fmu(cache_root=fmu_cache), **run, **kw)
+        # The session's beam FMU (every platform): an ensure_fmu here, with native builds for
+        # this machine only, could cache a one-platform beam FMU for the whole session.
+        simulate(fmu_path=native_fmu2, **run, **kw)
     with pytest.raises(ValueError, match="but the vehicle is the uniform beam"):
         simulate(fmu_path=built, **{**run, "params": VehicleParameters()}, **kw)
     with pytest.raises(ValueError, match="native FMU only"):

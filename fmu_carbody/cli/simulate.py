@@ -26,6 +26,7 @@ __all__ = ["SYSTEM_SETS", "add_parser", "run"]
 SYSTEM_SETS = {
     **{k: v for k, v in DEMO.items() if k not in ("standard", "band_segment")},
     "fmu": None,
+    "carbody": None,  # the package's carbody FMU carries its carbody (docs/design.md §9.3)
 }
 
 

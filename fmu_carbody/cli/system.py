@@ -7,11 +7,13 @@ import argparse
 from pathlib import Path
 
 from .options import (
+    add_carbody_option,
     add_case_options,
     add_controller_options,
     check_controller_options,
     load_params,
     skyhook_controller,
+    with_carbody,
 )
 
 __all__ = ["DESIGNED", "add_parser", "load_controller", "run"]
@@ -74,6 +76,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="also write the three FMUs next to the package (to wire them by hand)",
     )
+    add_carbody_option(p, "; the package carries its carbody build of the native FMU")
     p.set_defaults(func=run)
 
 
@@ -84,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from ..system.container import build_container_fmu
     from ..system.ssp import connections, read_ssp, write_ssp
 
-    params = load_params(args.params)
+    params = with_carbody(load_params(args.params), args.carbody)
     check_run(params, args.speed, args.duration, args.step)
     check_controller_options(args)
     out = Path(args.out)
