@@ -28,7 +28,9 @@ from . import platforms
 from .fmu_driver import Slave
 
 DATA = Path(__file__).parent / "data"
-SRC = package.SOURCE_DIR
+#: The common C sources, and every folder of native C sources (common/ and one per model).
+SRC = package.COMMON_DIR
+SRC_DIRS = package.SOURCE_DIRS
 ROOT = Path(__file__).resolve().parent.parent
 HOST_TARGET = "x86_64-linux-gnu"
 
@@ -44,7 +46,7 @@ def build_cached(cache: Path, name: str, sources, target: str, *, shared: bool, 
     """Compile ``sources`` (with the native sources and FMI headers on the include path) for a
     zig ``target``; cached under ``cache`` by a digest of the sources, target and flags."""
     sources = [Path(s) for s in sources]
-    headers = sorted(SRC.glob("*.h"))
+    headers = sorted(h for d in SRC_DIRS for h in d.glob("*.h"))
     key = _digest(
         [*sources, *headers], f"{name} {target} {shared} {flags} {toolchain.zig_version()}"
     )
@@ -53,7 +55,7 @@ def build_cached(cache: Path, name: str, sources, target: str, *, shared: bool, 
         return out
     base = [f for f in toolchain.COMPILE_FLAGS if f not in ("-s",)]
     if shared:
-        toolchain.compile_shared(sources, target, out, include_dirs=[SRC], flags=[*base, *flags])
+        toolchain.compile_shared(sources, target, out, include_dirs=list(SRC_DIRS), flags=[*base, *flags])
         return out
     tmp = out.with_name(out.name + ".tmp")
     cmd = [
@@ -65,7 +67,7 @@ def build_cached(cache: Path, name: str, sources, target: str, *, shared: bool, 
         *flags,
         "-isystem",
         str(toolchain.fmi_headers()),
-        f"-I{SRC}",
+        *(f"-I{d}" for d in SRC_DIRS),
         "-o",
         str(tmp),
         *map(str, sources),
@@ -138,7 +140,7 @@ def probe_library(cache: Path) -> ctypes.CDLL:
     path = build_cached(
         cache,
         "libnative_probe.so",
-        [SRC / "carbody_model.c", SRC / "linalg.c", DATA / "native_probe.c"],
+        [package.COMMON_DIR.parent / "carbody" / "carbody_model.c", SRC / "linalg.c", DATA / "native_probe.c"],
         HOST_TARGET,
         shared=True,
     )
@@ -280,6 +282,7 @@ __all__ = [
     "SANITIZER_ENV",
     "SANITIZER_FLAGS",
     "SRC",
+    "SRC_DIRS",
     "Slave3",
     "build_cached",
     "build_sanitized",

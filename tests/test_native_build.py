@@ -15,6 +15,8 @@ from fmpy import read_model_description
 
 from fmu_carbody.fmu.interface import PYTHONFMU_VARIABLES, variable_names
 from fmu_carbody.fmu.native import CARBODY, build_native_fmu, package, toolchain
+from fmu_carbody.fmu.native.controller import SKYHOOK
+from fmu_carbody.fmu.native.track import TRACK
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -149,14 +151,23 @@ def test_fat_macho_writer_checks_its_slices(tmp_path):
 
 
 def test_the_wheel_ships_every_c_source():
-    """pyproject's package-data covers every file of src/ (fmu-carbody build compiles them
-    from an installed package)."""
+    """pyproject's package-data covers every C file and README of the native source folders
+    (common/ and one per model; fmu-carbody build compiles them from an installed package)."""
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    patterns = config["tool"]["setuptools"]["package-data"]["fmu_carbody.fmu.native"]
-    shipped = {p for pattern in patterns for p in package.SOURCE_DIR.parent.glob(pattern)}
-    assert set(package.SOURCE_DIR.iterdir()) <= shipped
-    needed = {*CARBODY.sources(2), *CARBODY.sources(3), *CARBODY.headers()}
-    assert {p.name for p in shipped} >= needed
+    data = config["tool"]["setuptools"]["package-data"]
+    native = package.COMMON_DIR.parent
+    shipped = set()
+    for name, patterns in data.items():
+        where = ROOT / name.replace(".", "/")
+        shipped |= {p for pattern in patterns for p in where.glob(pattern)}
+    files = {
+        p for d in package.SOURCE_DIRS for p in d.iterdir() if p.suffix in (".c", ".h", ".md")
+    }
+    assert len(package.SOURCE_DIRS) == 5 and all(d.parent == native for d in package.SOURCE_DIRS)
+    assert files and files <= shipped, sorted(map(str, files - shipped))
+    for spec in (CARBODY, TRACK, SKYHOOK):
+        needed = {spec.path(n) for n in (*spec.sources(2), *spec.sources(3), *spec.headers())}
+        assert needed <= shipped
 
 
 _BUILD_AT_ONCE = """

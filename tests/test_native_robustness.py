@@ -27,8 +27,8 @@ from .native_support import set_state as _set_state
 
 FMI = [2, 3]
 N_MODES_VR = [v.name for v in CARBODY.variables()].index("flex.n_modes")
-#: Start of the model blob in a serialised state (src/fmu_base.c: header, 8-byte values and
-#: 1-byte flags of every variable) and of its slope-estimate sample count (src/carbody_fmu.c).
+#: Start of the model blob in a serialised state (common/fmu_base.c: header, 8-byte values and
+#: 1-byte flags of every variable) and of its slope-estimate sample count (carbody/carbody_fmu.c).
 MODEL_BLOB = 688 + 9 * len(CARBODY.variables())
 N_HISTORY = MODEL_BLOB + 16
 
@@ -303,7 +303,7 @@ def _corruptions(blob: bytes):
     version[8] = 9
     old = bytearray(blob)  # format version 1: before the slope-estimate history
     old[8] = 1
-    # A well-sealed initialised state with flex.n_modes = 7 (layout: src/fmu_base.c, values
+    # A well-sealed initialised state with flex.n_modes = 7 (layout: common/fmu_base.c, values
     # from byte 176 + 512, 8 bytes per value reference).
     n_modes = bytearray(blob)
     at = 688 + 8 * N_MODES_VR

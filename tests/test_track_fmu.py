@@ -120,7 +120,7 @@ def probe(native_cache):
     path = build_cached(
         native_cache,
         "libtrack_probe.so",
-        [SRC / "track_model.c", SRC / "linalg.c", DATA / "track_probe.c"],
+        [native_track.TRACK.path("track_model.c"), SRC / "linalg.c", DATA / "track_probe.c"],
         HOST_TARGET,
         shared=True,
     )

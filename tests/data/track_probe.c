@@ -1,4 +1,4 @@
-/* ctypes probe of the track core (fmu_carbody/fmu/native/src/track_model.c) for
+/* ctypes probe of the track core (fmu_carbody/fmu/native/track/track_model.c) for
  * tests/test_track_fmu.py: numpy's generator, the spectra, the grid size and the synthesis grid. */
 #include <stdlib.h>
 #include <string.h>

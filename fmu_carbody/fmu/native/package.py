@@ -1,16 +1,17 @@
 """Packaging of a native FMU: variable table, modelDescription.xml, C header, archive, cache.
 
-Generic over the model: a :class:`NativeFmuSpec` names the model identifier, its C sources in
-``native/src`` and a function returning its variables; :func:`build` turns it into an FMI 2.0
+Generic over the model: a :class:`NativeFmuSpec` names the model identifier, its C sources
+(in its model folder, e.g. ``native/carbody/``, or the shared ``native/common/``) and a function
+returning its variables; :func:`build` turns it into an FMI 2.0
 or 3.0 co-simulation FMU (docs/design.md §7.6). The variable list has one source: the spec's
 ``variables()``, from which both ``modelDescription.xml`` and the C header
 ``fmu_variables.h`` (value references, types, causalities, start values) are generated at
 build time. Value references are the positions in that list; FMI 3 adds the independent
 variable ``time`` after them.
 
-Adding another native FMU means writing its model hooks in C (see ``src/fmu_base.h``) and a
-spec with its variables and documentation; toolchain, XML, sources, archive and cache are
-shared.
+Adding another native FMU means a model folder with its model hooks in C (see
+``common/fmu_base.h``) and a spec with its variables and documentation; toolchain, XML,
+sources, archive and cache are shared (docs/develop.md).
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ from .. import archive
 from . import toolchain
 
 __all__ = [
-    "SOURCE_DIR",
+    "COMMON_DIR",
+    "SOURCE_DIRS",
     "NativeFmuSpec",
     "NativeVariable",
     "build",
@@ -43,8 +45,14 @@ __all__ = [
     "fnv1a64",
 ]
 
-#: The C sources shipped in the package (and in every native FMU's ``sources/``).
-SOURCE_DIR = Path(__file__).resolve().parent / "src"
+#: The C sources every native FMU shares (shipped in the package and in every native FMU's
+#: ``sources/``, next to the model's own from its folder).
+COMMON_DIR = Path(__file__).resolve().parent / "common"
+#: Every folder of the package that holds C sources: the common one and one per model.
+SOURCE_DIRS = (
+    COMMON_DIR,
+    *(COMMON_DIR.parent / m for m in ("carbody", "track", "controller", "linear")),
+)
 #: Sources of every native FMU besides the model's own (plus fmi2.c or fmi3.c).
 COMMON_SOURCES = ("fmu_base.c",)
 COMMON_HEADERS = ("fmu_base.h", "native_fp.h", "byte_codec.h")
@@ -103,7 +111,8 @@ class NativeFmuSpec:
     model_identifier : str
         Binary name and modelIdentifier.
     model_sources, model_headers : tuple of str
-        The model's C files in :data:`SOURCE_DIR` (besides the shared ones).
+        The model's C files (besides those every FMU has), each in ``model_dir`` or else in
+        :data:`COMMON_DIR` (e.g. ``linalg.c``).
     variables : callable
         Returns the list of :class:`NativeVariable` in value-reference order.
     description : str
@@ -118,7 +127,7 @@ class NativeFmuSpec:
     shaping : tuple of Path
         Python files whose content shapes the FMU (part of the digest).
     model_dir : Path
-        Directory of the model's own C files (default :data:`SOURCE_DIR`).
+        The model's folder: its own C files (default :data:`COMMON_DIR`).
     resources : mapping
         Files of the FMU's ``resources/`` folder: relative name → bytes (part of the digest).
     defines : mapping
@@ -141,17 +150,18 @@ class NativeFmuSpec:
     units: dict[str, dict[str, float]] = field(default_factory=dict)
     default_experiment: tuple[float, float, float] = (0.0, 10.0, 1e-3)
     shaping: tuple[Path, ...] = ()
-    model_dir: Path = SOURCE_DIR
+    model_dir: Path = COMMON_DIR
     resources: Mapping[str, bytes] = field(default_factory=dict)
     can_interpolate_inputs: bool = True
     max_output_derivative_order: int = 0
     defines: Mapping[str, int | str] = field(default_factory=dict)
 
     def path(self, name: str) -> Path:
-        """Where the C file ``name`` of this FMU lives."""
-        if name in (*self.model_sources, *self.model_headers):
-            return Path(self.model_dir) / name
-        return SOURCE_DIR / name
+        """Where the C file ``name`` of this FMU lives: the model's folder, else the common one."""
+        own = Path(self.model_dir) / name
+        if name in (*self.model_sources, *self.model_headers) and own.is_file():
+            return own
+        return COMMON_DIR / name
 
     def filename(self, fmi_version: int) -> str:
         """FMU file name: ``<id>.fmu`` (FMI 2) or ``<id>_fmi3.fmu``, so both fit one folder."""
@@ -170,7 +180,7 @@ class NativeFmuSpec:
 
 # ------------------------------------------------------------------ identity
 def fnv1a64(data: bytes) -> int:
-    """FNV-1a 64 of ``data``: the checksum of the resource files (``src/byte_codec.h``)."""
+    """FNV-1a 64 of ``data``: the checksum of the resource files (``common/byte_codec.h``)."""
     h = 14695981039346656037
     for byte in data:
         h = ((h ^ byte) * 1099511628211) & 0xFFFFFFFFFFFFFFFF

@@ -8,7 +8,7 @@ the Boolean local ``status.terminated``, the Boolean parameter ``track.estimate_
 Real parameters ``sensor.fraction[1..3]``, in that order
 (:func:`~fmu_carbody.fmu.interface.variable_names`); the pythonfmu FMU's own
 ``status.state_rejected`` (a detail of its wrapper) comes after them there and is absent
-here. The C side is ``src/carbody_model.c`` (physics) and ``src/carbody_fmu.c`` (FMU hooks);
+here. The C side is ``carbody_model.c`` (physics) and ``carbody_fmu.c`` (FMU hooks) of this folder;
 see docs/design.md §7.
 """
 
@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ...model.carbody import BeamShapes, ModalCarbody
-from ...model.vehicle import VerticalVehicle
-from ..interface import (
+from ....model.carbody import BeamShapes, ModalCarbody
+from ....model.vehicle import VerticalVehicle
+from ...interface import (
     ESTIMATE_SLOPE_VARIABLE,
     INPUTS,
     MAX_MODES,
@@ -41,8 +41,8 @@ from ..interface import (
     parameters_from_values,
     variable_names,
 )
-from . import package
-from .package import NativeFmuSpec, NativeVariable
+from .. import package
+from ..package import NativeFmuSpec, NativeVariable
 
 __all__ = [
     "CARBODY",
@@ -51,6 +51,7 @@ __all__ = [
     "MAX_CARBODY_EQUIPMENT",
     "MAX_CARBODY_MODES",
     "MAX_CARBODY_STATIONS",
+    "MODEL_IDENTIFIER",
     "build_native_fmu",
     "carbody_resource",
     "carbody_spec",
@@ -249,7 +250,7 @@ def carbody_spec(carbody: ModalCarbody | None = None) -> NativeFmuSpec:
 
 
 def _documentation(fmi_version: int) -> str:
-    from .documentation import render_native_index_html
+    from ..documentation import render_native_index_html
 
     return render_native_index_html(fmi_version)
 
@@ -257,7 +258,7 @@ def _documentation(fmi_version: int) -> str:
 def _carbody_documentation(fmi_version: int, label: str) -> str:
     import html
 
-    from .documentation import render_native_index_html
+    from ..documentation import render_native_index_html
 
     note = (
         f"<p><b>Carbody build.</b> This FMU carries the carbody description "
@@ -288,10 +289,11 @@ CARBODY = NativeFmuSpec(
     # 60 s: the host's default run, as the pythonfmu FMU (docs/design.md §6.9).
     default_experiment=(0.0, 60.0, 1e-3),
     shaping=(
-        _HERE / "carbody.py",
-        _HERE / "documentation.py",
-        _HERE.parent / "interface.py",
+        _HERE / "spec.py",
+        _HERE.parent / "documentation.py",
+        _HERE.parent.parent / "interface.py",
     ),
+    model_dir=_HERE,
 )
 
 

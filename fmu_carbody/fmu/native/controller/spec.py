@@ -4,7 +4,7 @@ F_j = sat(−c_sky v_j, F_max) of :class:`fmu_carbody.cosim.control.Skyhook`, wi
 ``carbody.vel_bogie1/2`` and the outputs ``actuator.force[1..2]`` named as the CarbodyVertical
 variables they connect to. A sampled controller: the forces output at t_{k+1} are the law of
 the velocities input at t_k (no direct feedthrough), so every fixed-step master, Jacobi or
-Gauss-Seidel in any order, couples it with the same one-step delay (``src/controller_fmu.c``).
+Gauss-Seidel in any order, couples it with the same one-step delay (``controller_fmu.c`` of this folder).
 """
 
 from __future__ import annotations
@@ -14,13 +14,14 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..interface import POSITIVE_MIN
-from . import package
-from .package import NativeFmuSpec, NativeVariable
+from ...interface import POSITIVE_MIN
+from .. import package
+from ..package import NativeFmuSpec, NativeVariable
 
 __all__ = [
     "DEFAULT_FORCE_LIMIT",
     "DEFAULT_GAIN",
+    "MODEL_IDENTIFIER",
     "SKYHOOK",
     "build_skyhook_fmu",
     "ensure_skyhook_fmu",
@@ -96,7 +97,7 @@ def skyhook_variables() -> list[NativeVariable]:
 
 
 def _documentation(fmi_version: int) -> str:
-    from .system_documentation import render_system_index_html
+    from ..system_documentation import render_system_index_html
 
     body = """<p>Skyhook damping of the carbody above each bogie,
 F_j = sat(−c_sky v_j, F_max): the law of <code>fmu_carbody.cosim.control.Skyhook</code>,
@@ -127,7 +128,8 @@ SKYHOOK = NativeFmuSpec(
     documentation=_documentation,
     units={"m/s": {"m": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}},
     default_experiment=(0.0, 60.0, 1e-3),
-    shaping=(_HERE / "controller.py", _HERE / "system_documentation.py"),
+    shaping=(_HERE / "spec.py", _HERE.parent / "system_documentation.py"),
+    model_dir=_HERE,
     can_interpolate_inputs=False,
 )
 

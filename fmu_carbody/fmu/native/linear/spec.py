@@ -5,7 +5,7 @@ fields of ``fmu_carbody.control.DiscreteRealisation``: the zero-order hold of a
 ``LinearController`` at its design step, actuators included; this layer does not import the
 control layer, ``fmu_carbody.system`` builds from ctrl.json), with the timing of the
 SkyhookController: the forces output at t_{k+1} are the law of the state and the inputs at
-t_k, so the outputs have no direct feedthrough whatever D_d (``src/linear_fmu.c``).
+t_k, so the outputs have no direct feedthrough whatever D_d (``linear_fmu.c`` of this folder).
 
 Its inputs are the CarbodyVertical outputs the controller reads, named as they are; its
 outputs ``actuator.force[1..2]``. The matrices, the design step and the force limit travel in
@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..interface import UNITS, output_maps
-from . import package
-from .package import NativeFmuSpec, NativeVariable
+from ...interface import UNITS, output_maps
+from .. import package
+from ..package import NativeFmuSpec, NativeVariable
 
 __all__ = [
     "CTRL_JSON",
@@ -145,7 +145,7 @@ def _inputs(names: Sequence[str]) -> list[NativeVariable]:
 
 def _carbody_outputs():
     """The CarbodyVertical outputs (names, units, descriptions do not depend on the vehicle)."""
-    from ...model.vehicle import VerticalVehicle
+    from ....model.vehicle import VerticalVehicle
 
     return output_maps(VerticalVehicle(), (0.0, 12.25, 24.5))
 
@@ -166,7 +166,7 @@ def _variables(real: LinearTable) -> list[NativeVariable]:
 
 
 def _documentation(real: LinearTable, name: str, fmi_version: int) -> str:
-    from .system_documentation import render_system_index_html
+    from ..system_documentation import render_system_index_html
 
     n = real.A.shape[0]
     limit = "none" if math.isinf(real.force_limit) else f"{real.force_limit:g} N"
@@ -224,7 +224,8 @@ def linear_spec(
         documentation=lambda v: _documentation(real, name, v),
         units=units,
         default_experiment=(0.0, 60.0, float(real.step_s)),
-        shaping=(_HERE / "linear.py", _HERE / "system_documentation.py"),
+        shaping=(_HERE / "spec.py", _HERE.parent / "system_documentation.py"),
+        model_dir=_HERE,
         resources=resources,
         can_interpolate_inputs=False,
         defines={"LC_N_STATES": real.A.shape[0], "LC_N_INPUTS": len(real.inputs)},

@@ -1,7 +1,7 @@
 """The native TrackIrregularity FMU: track input of the four wheelsets as an FMU
 (docs/design.md §9.1).
 
-The C side (``src/track_model.c``, ``src/track_fmu.c``) computes the realisation of
+The C side (``track_model.c``, ``track_fmu.c`` of this folder) computes the realisation of
 :func:`fmu_carbody.track.synthesise_profile` for a spectrum, seed and period, the same bits the
 Python host uses, and samples it at the wheelsets as :func:`fmu_carbody.track.wheelset_inputs`
 does. A *profile build* (:func:`build_track_fmu` with ``profile=``) also carries a measured
@@ -27,13 +27,15 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ...model.parameters import VehicleParameters
-from ..interface import POSITIVE_MIN
-from . import package
-from .package import NativeFmuSpec, NativeVariable
+from ....model.parameters import VehicleParameters
+from ...interface import POSITIVE_MIN
+from .. import package
+from ..package import NativeFmuSpec, NativeVariable
 
 __all__ = [
     "DEFAULT_PERIOD_M",
+    "MEASURED_CODE",
+    "MODEL_IDENTIFIER",
     "PROFILE_RESOURCE",
     "SPECTRUM_CODES",
     "TRACK",
@@ -185,7 +187,7 @@ def track_variables(profile: bool = False) -> list[NativeVariable]:
 
 
 def _documentation(fmi_version: int, profile_label: str | None) -> str:
-    from .system_documentation import render_system_index_html
+    from ..system_documentation import render_system_index_html
 
     mode = (
         f"<p><b>This is a profile build:</b> it carries the measured profile "
@@ -252,7 +254,8 @@ def _spec(profile: bytes | None, label: str | None) -> NativeFmuSpec:
         documentation=functools.partial(_documentation, profile_label=label),
         units=_UNITS,
         default_experiment=(0.0, 60.0, 1e-3),
-        shaping=(_HERE / "track.py", _HERE / "system_documentation.py"),
+        shaping=(_HERE / "spec.py", _HERE.parent / "system_documentation.py"),
+        model_dir=_HERE,
         resources={PROFILE_RESOURCE: profile} if has else {},
         can_interpolate_inputs=False,
         max_output_derivative_order=1,
