@@ -229,6 +229,7 @@ EMPTY_NATIVE = package.NativeFmuSpec(
     documentation=lambda v: "<html><body>Benchmark floor: an FMU that does nothing.</body></html>",
     shaping=(HERE / "native_empty.c",),
     model_dir=HERE,
+    can_interpolate_inputs=False,  # every hook but model_do_step is a default
 )
 
 

@@ -22,7 +22,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from fmu_carbody import VehicleParameters
 from fmu_carbody.fmu.interface import PARAMETERS
-from fmu_carbody.fmu.native import package, toolchain
+from fmu_carbody.fmu.native import CARBODY, package, toolchain
 
 from . import platforms
 from .fmu_driver import Slave
@@ -42,11 +42,31 @@ def _digest(paths, extra: str) -> str:
     return h.hexdigest()[:16]
 
 
+def generated_headers(cache: Path) -> Path:
+    """A folder holding the headers the native builds generate besides fmu_variables.h (the
+    carbody's cv_parameters.h), for programs that compile the model cores directly."""
+    texts = package.generated_headers(CARBODY)
+    key = _digest([], repr(sorted(texts.items())))
+    out = Path(cache) / f"generated-{key}"
+    if not out.is_dir():
+        tmp = out.with_name(out.name + f".tmp{os.getpid()}")
+        tmp.mkdir(parents=True, exist_ok=True)
+        for name, text in texts.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        try:
+            tmp.rename(out)
+        except OSError:
+            shutil.rmtree(tmp, ignore_errors=True)  # another process was first
+    return out
+
+
 def build_cached(cache: Path, name: str, sources, target: str, *, shared: bool, flags=()) -> Path:
-    """Compile ``sources`` (with the native sources and FMI headers on the include path) for a
-    zig ``target``; cached under ``cache`` by a digest of the sources, target and flags."""
+    """Compile ``sources`` (with the native sources, the generated headers and the FMI headers
+    on the include path) for a zig ``target``; cached under ``cache`` by a digest of the
+    sources, headers, target and flags."""
     sources = [Path(s) for s in sources]
-    headers = sorted(h for d in SRC_DIRS for h in d.glob("*.h"))
+    include = [*SRC_DIRS, generated_headers(cache)]
+    headers = sorted(h for d in include for h in d.glob("*.h"))
     key = _digest(
         [*sources, *headers], f"{name} {target} {shared} {flags} {toolchain.zig_version()}"
     )
@@ -55,7 +75,7 @@ def build_cached(cache: Path, name: str, sources, target: str, *, shared: bool, 
         return out
     base = [f for f in toolchain.COMPILE_FLAGS if f not in ("-s",)]
     if shared:
-        toolchain.compile_shared(sources, target, out, include_dirs=list(SRC_DIRS), flags=[*base, *flags])
+        toolchain.compile_shared(sources, target, out, include_dirs=include, flags=[*base, *flags])
         return out
     tmp = out.with_name(out.name + ".tmp")
     cmd = [
@@ -67,7 +87,7 @@ def build_cached(cache: Path, name: str, sources, target: str, *, shared: bool, 
         *flags,
         "-isystem",
         str(toolchain.fmi_headers()),
-        *(f"-I{d}" for d in SRC_DIRS),
+        *(f"-I{d}" for d in include),
         "-o",
         str(tmp),
         *map(str, sources),
@@ -140,7 +160,11 @@ def probe_library(cache: Path) -> ctypes.CDLL:
     path = build_cached(
         cache,
         "libnative_probe.so",
-        [package.COMMON_DIR.parent / "carbody" / "carbody_model.c", SRC / "linalg.c", DATA / "native_probe.c"],
+        [
+            package.COMMON_DIR.parent / "carbody" / "carbody_model.c",
+            SRC / "linalg.c",
+            DATA / "native_probe.c",
+        ],
         HOST_TARGET,
         shared=True,
     )

@@ -160,9 +160,7 @@ def test_the_wheel_ships_every_c_source():
     for name, patterns in data.items():
         where = ROOT / name.replace(".", "/")
         shipped |= {p for pattern in patterns for p in where.glob(pattern)}
-    files = {
-        p for d in package.SOURCE_DIRS for p in d.iterdir() if p.suffix in (".c", ".h", ".md")
-    }
+    files = {p for d in package.SOURCE_DIRS for p in d.iterdir() if p.suffix in (".c", ".h", ".md")}
     assert len(package.SOURCE_DIRS) == 5 and all(d.parent == native for d in package.SOURCE_DIRS)
     assert files and files <= shipped, sorted(map(str, files - shipped))
     for spec in (CARBODY, TRACK, SKYHOOK):

@@ -30,20 +30,9 @@ from fmu_carbody.model.beam import free_free_roots, mode_shapes
 from .native_support import assert_rows_close, param_vector, ptr, python_state_space
 
 MAX_STATES, N_INPUTS, N_OUTPUTS = 20, 10, 24
-# Field order of the C parameter ids (carbody_model.h, cv_param_id) → FMU parameter names.
-SCALARS = [
-    "carbody.mass",
-    "carbody.pitch_inertia",
-    "carbody.length",
-    "bogie.mass",
-    "bogie.pitch_inertia",
-    "bogie.half_spacing",
-    "bogie.half_wheelbase",
-    "secondary.stiffness",
-    "secondary.damping",
-    "primary.stiffness",
-    "primary.damping",
-]
+# The C parameter ids (carbody_model.h, cv_param_id): the scalars of the interface table in
+# value-reference order (cv_parameters.h, generated from it), then the arrays.
+SCALARS = [p.name for p in PARAMETERS if p.index is None]
 
 
 def c_state_space(lib, params: VehicleParameters, sensors):
@@ -278,7 +267,7 @@ def c_check(lib, values: dict):
         return None
     names = [*SCALARS, "flex.n_modes", "flex.frequency", "flex.damping_ratio", "sensor.fraction"]
     name = names[pid.value]
-    if pid.value > 11:
+    if pid.value >= len(SCALARS) + 1:  # the arrays after the scalars and flex.n_modes
         name += f"[{index.value + 1}]"
     return name, rule.value.decode()
 

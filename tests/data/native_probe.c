@@ -22,27 +22,21 @@ static void copy_state_space(const cv_model *m, int *n_states, double *A, double
     memcpy(D, m->Dy, sizeof(double) * (size_t)CV_N_OUTPUTS * CV_N_INPUTS);
 }
 
-/* pv: the 22 Real parameters (11 scalars, 4 frequencies, 4 damping ratios in FMU order, then
- * the 3 sensor fractions sensor.fraction[1..3]). */
+/* pv: the Real parameters in FMU order (the CV_N_SCALAR_PARAMETERS scalars, 4 frequencies,
+ * 4 damping ratios), then the 3 sensor fractions sensor.fraction[1..3]. */
 static void params(const double *pv, int n_modes, cv_params *p) {
     memset(p, 0, sizeof *p);
-    p->carbody_mass = pv[0];
-    p->carbody_pitch_inertia = pv[1];
-    p->carbody_length = pv[2];
-    p->bogie_mass = pv[3];
-    p->bogie_pitch_inertia = pv[4];
-    p->bogie_half_spacing = pv[5];
-    p->half_wheelbase = pv[6];
-    p->secondary_stiffness = pv[7];
-    p->secondary_damping = pv[8];
-    p->primary_stiffness = pv[9];
-    p->primary_damping = pv[10];
+    int k = 0;
+#define PROBE_COPY(id, field, vr, rule) p->field = pv[k++];
+    CV_SCALAR_PARAMETERS(PROBE_COPY)
+#undef PROBE_COPY
     p->n_modes = n_modes;
     for (int i = 0; i < CV_BEAM_MAX_MODES; i++) {
-        p->frequency[i] = pv[11 + i];
-        p->damping_ratio[i] = pv[15 + i];
+        p->frequency[i] = pv[k + i];
+        p->damping_ratio[i] = pv[k + CV_BEAM_MAX_MODES + i];
     }
-    for (int i = 0; i < CV_N_SENSORS; i++) p->sensor_fraction[i] = pv[19 + i];
+    k += 2 * CV_BEAM_MAX_MODES;
+    for (int i = 0; i < CV_N_SENSORS; i++) p->sensor_fraction[i] = pv[k + i];
 }
 
 PROBE int probe_check(const double *pv, int n_modes, int *id, int *index, double *value,

@@ -54,9 +54,24 @@ SOURCE_DIRS = (
     *(COMMON_DIR.parent / m for m in ("carbody", "track", "controller", "linear")),
 )
 #: Sources of every native FMU besides the model's own (plus fmi2.c or fmi3.c).
-COMMON_SOURCES = ("fmu_base.c",)
+COMMON_SOURCES = ("fmu_base.c", "model_defaults.c")
 COMMON_HEADERS = ("fmu_base.h", "native_fp.h", "byte_codec.h")
 GENERATED_HEADER = "fmu_variables.h"
+#: The model hooks of ``common/fmu_base.h`` a model may leave out (``model_do_step`` it may
+#: not): each has a default in ``common/model_defaults.c``; ``model_state`` stands for the
+#: four FMU-state hooks, which go together (docs/design.md §7.4).
+OPTIONAL_HOOKS = (
+    "model_data_size",
+    "model_instantiate",
+    "model_init",
+    "model_free",
+    "model_exit_initialization",
+    "model_get",
+    "model_values_changed",
+    "model_set_input_derivative",
+    "model_get_output_derivative",
+    "model_state",
+)
 
 
 @dataclass(frozen=True)
@@ -139,6 +154,20 @@ class NativeFmuSpec:
     max_output_derivative_order : int
         ``maxOutputDerivativeOrder`` (0: fmi2GetRealOutputDerivatives / fmi3GetOutputDerivatives
         return Error); the model hook answers orders 1.. this.
+    hooks : tuple of str
+        The :data:`OPTIONAL_HOOKS` the model's C defines; the others take their defaults
+        (``FMU_HAS_<HOOK>`` in the generated header selects them; part of the instantiation
+        token). ``model_set_input_derivative`` is required with ``can_interpolate_inputs``,
+        ``model_get_output_derivative`` with a ``max_output_derivative_order`` above 0.
+    generated : mapping
+        C headers generated at build time besides ``fmu_variables.h``: file name → a function
+        returning its text (e.g. the carbody's parameter list from the interface table);
+        staged with the sources and part of the instantiation token.
+
+    Raises
+    ------
+    ValueError
+        On an unknown hook, or a capability without its hook.
     """
 
     model_identifier: str
@@ -155,6 +184,30 @@ class NativeFmuSpec:
     can_interpolate_inputs: bool = True
     max_output_derivative_order: int = 0
     defines: Mapping[str, int | str] = field(default_factory=dict)
+    hooks: tuple[str, ...] = ()
+    generated: Mapping[str, Callable[[], str]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.hooks) - set(OPTIONAL_HOOKS))
+        if unknown:
+            raise ValueError(
+                f"{self.model_identifier}: hooks {unknown}: not optional model hooks; the "
+                f"optional ones are {', '.join(OPTIONAL_HOOKS)} (model_do_step is required)"
+            )
+        needs = (
+            ("model_set_input_derivative", self.can_interpolate_inputs, "can_interpolate_inputs"),
+            (
+                "model_get_output_derivative",
+                self.max_output_derivative_order > 0,
+                f"max_output_derivative_order = {self.max_output_derivative_order}",
+            ),
+        )
+        for hook, wanted, why in needs:
+            if wanted and hook not in self.hooks:
+                raise ValueError(
+                    f"{self.model_identifier}: {why} needs the hook {hook}, whose default "
+                    "answers Error; define it in C and list it in hooks"
+                )
 
     def path(self, name: str) -> Path:
         """Where the C file ``name`` of this FMU lives: the model's folder, else the common one."""
@@ -220,6 +273,9 @@ def guid(spec: NativeFmuSpec) -> str:
     h.update(_variables_text(spec).encode())
     for name in sorted(spec.defines):
         h.update(f"\0define {name} {spec.defines[name]}".encode())
+    h.update(f"\0hooks {sorted(spec.hooks)}".encode())
+    for name, text in generated_headers(spec).items():
+        h.update(f"\0generated {len(name)}:{name}".encode() + text.encode())
     for name in sorted(spec.resources):
         data = bytes(spec.resources[name])
         h.update(f"\0resource {len(name)}:{name}{len(data)}:".encode() + data)
@@ -244,6 +300,13 @@ def digest(
 
 
 # ------------------------------------------------------------------ generated files
+def generated_headers(spec: NativeFmuSpec) -> dict[str, str]:
+    """Every header a build of ``spec`` generates: ``fmu_variables.h`` is :func:`variables_header`
+    and depends on the token, so it is not here; these are the spec's ``generated`` ones, by
+    name."""
+    return {name: spec.generated[name]() for name in sorted(spec.generated)}
+
+
 def variables_header(spec: NativeFmuSpec) -> str:
     """``fmu_variables.h``: the variable table for the C side (generated, not edited)."""
     variables = spec.variables()
@@ -269,6 +332,7 @@ def variables_header(spec: NativeFmuSpec) -> str:
     ]
     lines += [f"#define {v.c_name} {vr}u /* {v.name} */" for vr, v in enumerate(variables)]
     lines += [f"#define {name} {value}" for name, value in sorted(spec.defines.items())]
+    lines += [f"#define FMU_HAS_{hook.upper()} 1" for hook in sorted(spec.hooks)]
     lines += ["", "#define FMU_VARIABLE_TABLE \\"]
     rows = [
         f'    {{"{v.name}", {types[v.type]}, {causalities[v.causality]}, {_c_double(v.start)}}}'
@@ -439,6 +503,8 @@ def stage_sources(spec: NativeFmuSpec, fmi_version: int, dest: Path) -> list[Pat
     for name in (*spec.sources(fmi_version), *spec.headers()):
         (dest / name).write_bytes(spec.path(name).read_bytes())
     (dest / GENERATED_HEADER).write_text(variables_header(spec), encoding="utf-8")
+    for name, text in generated_headers(spec).items():
+        (dest / name).write_text(text, encoding="utf-8")
     return [dest / name for name in spec.sources(fmi_version)]
 
 

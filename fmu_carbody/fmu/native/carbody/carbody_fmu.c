@@ -19,7 +19,6 @@
 
 /* The generated variable table must have the layout this file relies on. */
 #define CV_STATIC_ASSERT(name, cond) typedef char cv_assert_##name[(cond) ? 1 : -1]
-CV_STATIC_ASSERT(scalars, VR_PRIMARY_DAMPING - VR_CARBODY_MASS == CV_P_PRIMARY_DAMPING);
 CV_STATIC_ASSERT(frequencies, VR_FLEX_FREQUENCY_4 - VR_FLEX_FREQUENCY_1 == 3);
 CV_STATIC_ASSERT(ratios, VR_FLEX_DAMPING_RATIO_4 - VR_FLEX_DAMPING_RATIO_1 == 3);
 CV_STATIC_ASSERT(sensors, VR_SENSOR_X_3 - VR_SENSOR_X_1 == 2 &&
@@ -105,22 +104,14 @@ static int carbody_value(const cv_carbody *cb, unsigned vr, double *value) {
 
 static void params_from_values(const double *v, const cv_carbody *cb, cv_params *p) {
     memset(p, 0, sizeof *p);
-    p->bogie_mass = v[VR_BOGIE_MASS];
-    p->bogie_pitch_inertia = v[VR_BOGIE_PITCH_INERTIA];
-    p->half_wheelbase = v[VR_BOGIE_HALF_WHEELBASE];
-    p->secondary_stiffness = v[VR_SECONDARY_STIFFNESS];
-    p->secondary_damping = v[VR_SECONDARY_DAMPING];
-    p->primary_stiffness = v[VR_PRIMARY_STIFFNESS];
-    p->primary_damping = v[VR_PRIMARY_DAMPING];
+#define CV_COPY(id, field, vr, rule) p->field = v[vr];
+    CV_SCALAR_PARAMETERS(CV_COPY)
+#undef CV_COPY
     for (int i = 0; i < CV_N_SENSORS; i++) p->sensor_fraction[i] = v[VR_SENSOR_FRACTION_1 + i];
-    if (cb) { /* the description's rigid body and modes (VehicleParameters.with_carbody) */
+    if (cb) { /* the description's rigid body and modes replace the parameters' (with_carbody) */
         cv_use_carbody(p, cb);
         return;
     }
-    p->carbody_mass = v[VR_CARBODY_MASS];
-    p->carbody_pitch_inertia = v[VR_CARBODY_PITCH_INERTIA];
-    p->carbody_length = v[VR_CARBODY_LENGTH];
-    p->bogie_half_spacing = v[VR_BOGIE_HALF_SPACING];
     double n = v[VR_FLEX_N_MODES]; /* an integer (fmi*SetInt*, checked state) */
     p->n_modes = n >= -1.0 && n <= CV_BEAM_MAX_MODES + 1 ? (int)n : -1;
     for (int i = 0; i < CV_BEAM_MAX_MODES; i++) {
@@ -135,22 +126,21 @@ static unsigned issue_vr(const cv_issue *issue) {
         case CV_P_FREQUENCY: return VR_FLEX_FREQUENCY_1 + (unsigned)issue->index;
         case CV_P_DAMPING_RATIO: return VR_FLEX_DAMPING_RATIO_1 + (unsigned)issue->index;
         case CV_P_SENSOR_FRACTION: return VR_SENSOR_FRACTION_1 + (unsigned)issue->index;
-        default: return VR_CARBODY_MASS + (unsigned)issue->id;
+#define CV_ISSUE_VR(id, field, vr, rule) \
+    case CV_P_##id: return vr;
+        CV_SCALAR_PARAMETERS(CV_ISSUE_VR)
+#undef CV_ISSUE_VR
     }
+    return VR_CARBODY_MASS; /* not reached: every id is a case */
 }
 
+/* Bit-for-bit equal parameters (memcmp: -0.0 differs from 0.0, as the step cache needs). */
 static int same_params(const cv_params *a, const cv_params *b) {
-    const double *da[] = {&a->carbody_mass,        &a->carbody_pitch_inertia, &a->carbody_length,
-                          &a->bogie_mass,          &a->bogie_pitch_inertia,   &a->bogie_half_spacing,
-                          &a->half_wheelbase,      &a->secondary_stiffness,   &a->secondary_damping,
-                          &a->primary_stiffness,   &a->primary_damping};
-    const double *db[] = {&b->carbody_mass,        &b->carbody_pitch_inertia, &b->carbody_length,
-                          &b->bogie_mass,          &b->bogie_pitch_inertia,   &b->bogie_half_spacing,
-                          &b->half_wheelbase,      &b->secondary_stiffness,   &b->secondary_damping,
-                          &b->primary_stiffness,   &b->primary_damping};
     if (a->n_modes != b->n_modes || a->carbody != b->carbody) return 0;
-    for (size_t i = 0; i < sizeof da / sizeof da[0]; i++)
-        if (memcmp(da[i], db[i], sizeof(double)) != 0) return 0;
+#define CV_SAME(id, field, vr, rule) \
+    if (memcmp(&a->field, &b->field, sizeof(double)) != 0) return 0;
+    CV_SCALAR_PARAMETERS(CV_SAME)
+#undef CV_SAME
     return memcmp(a->frequency, b->frequency, sizeof a->frequency) == 0 &&
            memcmp(a->damping_ratio, b->damping_ratio, sizeof a->damping_ratio) == 0 &&
            memcmp(a->sensor_fraction, b->sensor_fraction, sizeof a->sensor_fraction) == 0;
@@ -242,14 +232,8 @@ void model_init(fmu_instance *inst) {
     memset(d->x_init, 0, sizeof d->x_init);
 }
 
-void model_free(fmu_instance *inst) { (void)inst; /* everything lives in carbody_data */ }
-
-fmu_status model_get_output_derivative(fmu_instance *inst, unsigned vr, int order,
-                                       double *value) {
-    /* maxOutputDerivativeOrder = 0: fmu_base refuses every call before reaching here. */
-    (void)vr, (void)order, (void)value;
-    return fmu_error(inst, "output derivatives are not provided");
-}
+/* model_free and model_get_output_derivative: the defaults (model_defaults.c); everything
+ * lives in carbody_data and maxOutputDerivativeOrder = 0. */
 
 static const double *inputs(const fmu_instance *inst) { return inst->values + VR_TRACK_Z_1; }
 
@@ -512,19 +496,27 @@ void model_save(const fmu_instance *inst, unsigned char *b) {
     for (int j = 0; j < CV_N_TRACK; j++, p += 8) fmu_put_f64(p, d->slope[j]);
 }
 
+/* The parameter rules on a restored state's values (fmu_check_built_state): "NAME (RULE)". */
+static int restored_params(const fmu_instance *inst, const double *values, char *rule,
+                           size_t size) {
+    cv_params params;
+    cv_issue issue;
+    params_from_values(values, carbody_of(inst), &params);
+    if (!cv_check_params(&params, &issue)) return 0;
+    snprintf(rule, size, "%s (%s)", fmu_variables[issue_vr(&issue)].name, issue.rule);
+    return 1;
+}
+
 int model_check(const fmu_instance *inst, const unsigned char *b, const double *values,
                 const unsigned char *user_set, int phase, char *why, size_t why_size) {
-    (void)inst, (void)user_set;
-    for (int k = 0; k < 4; k++) {
+    (void)user_set;
+    /* The built flag against the phase, and the parameters of a built state: shared. */
+    if (fmu_check_built_state(inst, b, values, phase, restored_params, why, why_size)) return 1;
+    for (int k = 1; k < 4; k++) {
         if (fmu_get_u32(b + 4 * k) > 1) {
             snprintf(why, why_size, "inconsistent model flags");
             return 1;
         }
-    }
-    uint32_t built = fmu_get_u32(b);
-    if (built != (phase == FMU_STEP || phase == FMU_TERMINATED)) {
-        snprintf(why, why_size, "model flag inconsistent with the phase");
-        return 1;
     }
     uint32_t n_history = fmu_get_u32(b + 16);
     if (n_history > CV_HISTORY) {
@@ -557,16 +549,6 @@ int model_check(const fmu_instance *inst, const unsigned char *b, const double *
     if (n_history == CV_HISTORY && !(fmu_get_f64(times) < fmu_get_f64(times + 8))) {
         snprintf(why, why_size, "slope-estimate history with times out of order");
         return 1;
-    }
-    if (built) {
-        cv_params params;
-        cv_issue issue;
-        params_from_values(values, carbody_of(inst), &params);
-        if (cv_check_params(&params, &issue)) {
-            snprintf(why, why_size, "an initialised state with an invalid parameter %s (%s)",
-                     fmu_variables[issue_vr(&issue)].name, issue.rule);
-            return 1;
-        }
     }
     return 0;
 }

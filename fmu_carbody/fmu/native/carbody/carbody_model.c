@@ -21,21 +21,20 @@ static int fail(cv_issue *issue, cv_param_id id, int index, double value, const 
     return 1;
 }
 
-static const double *scalar_field(const cv_params *p, cv_param_id id) {
-    switch (id) {
-        case CV_P_CARBODY_MASS: return &p->carbody_mass;
-        case CV_P_CARBODY_PITCH_INERTIA: return &p->carbody_pitch_inertia;
-        case CV_P_CARBODY_LENGTH: return &p->carbody_length;
-        case CV_P_BOGIE_MASS: return &p->bogie_mass;
-        case CV_P_BOGIE_PITCH_INERTIA: return &p->bogie_pitch_inertia;
-        case CV_P_BOGIE_HALF_SPACING: return &p->bogie_half_spacing;
-        case CV_P_HALF_WHEELBASE: return &p->half_wheelbase;
-        case CV_P_SECONDARY_STIFFNESS: return &p->secondary_stiffness;
-        case CV_P_SECONDARY_DAMPING: return &p->secondary_damping;
-        case CV_P_PRIMARY_STIFFNESS: return &p->primary_stiffness;
-        case CV_P_PRIMARY_DAMPING: return &p->primary_damping;
-        default: return NULL;
-    }
+/* The scalar parameters and their rules, in value-reference order (cv_parameters.h). */
+typedef struct {
+    cv_param_id id;
+    size_t offset; /* of the field in cv_params */
+    int rule;
+} cv_scalar;
+#define CV_SCALAR_ROW(id, field, vr, rule) {CV_P_##id, offsetof(cv_params, field), rule},
+static const cv_scalar scalars[] = {CV_SCALAR_PARAMETERS(CV_SCALAR_ROW)};
+#define CV_N_SCALARS (sizeof scalars / sizeof scalars[0])
+
+static double scalar_value(const cv_params *p, const cv_scalar *s) {
+    double v;
+    memcpy(&v, (const unsigned char *)p + s->offset, sizeof v);
+    return v;
 }
 
 static int check_sensors(const cv_params *p, cv_issue *issue) {
@@ -49,12 +48,8 @@ static int check_sensors(const cv_params *p, cv_issue *issue) {
 }
 
 int cv_check_params(const cv_params *p, cv_issue *issue) {
-    /* The order of VehicleParameters.__post_init__, after the FMU's n_modes range. */
-    static const cv_param_id positive[] = {
-        CV_P_CARBODY_MASS,       CV_P_CARBODY_PITCH_INERTIA, CV_P_CARBODY_LENGTH,
-        CV_P_BOGIE_MASS,         CV_P_BOGIE_PITCH_INERTIA,   CV_P_BOGIE_HALF_SPACING,
-        CV_P_HALF_WHEELBASE,     CV_P_SECONDARY_STIFFNESS,   CV_P_PRIMARY_STIFFNESS};
-    static const cv_param_id non_negative[] = {CV_P_SECONDARY_DAMPING, CV_P_PRIMARY_DAMPING};
+    /* The order of VehicleParameters.__post_init__, after the FMU's n_modes range: every scalar
+     * finite, the modes finite, the positive scalars, the non-negative ones, the modes' rules. */
     char rule[256];
     const cv_carbody *cb = p->carbody;
     int max_modes = cb ? CV_MAX_MODES : CV_BEAM_MAX_MODES;
@@ -63,9 +58,9 @@ int cv_check_params(const cv_params *p, cv_issue *issue) {
                     cb ? "the number of flexible modes must be 0..12"
                        : "the number of bending modes must be 0..4");
     int n = p->n_modes;
-    for (int id = CV_P_CARBODY_MASS; id <= CV_P_PRIMARY_DAMPING; id++) {
-        double v = *scalar_field(p, (cv_param_id)id);
-        if (!isfinite(v)) return fail(issue, (cv_param_id)id, 0, v, "must be finite");
+    for (size_t k = 0; k < CV_N_SCALARS; k++) {
+        double v = scalar_value(p, &scalars[k]);
+        if (!isfinite(v)) return fail(issue, scalars[k].id, 0, v, "must be finite");
     }
     for (int i = 0; i < n; i++)
         if (!isfinite(p->frequency[i]))
@@ -73,13 +68,15 @@ int cv_check_params(const cv_params *p, cv_issue *issue) {
     for (int i = 0; i < n; i++)
         if (!isfinite(p->damping_ratio[i]))
             return fail(issue, CV_P_DAMPING_RATIO, i, p->damping_ratio[i], "must be finite");
-    for (size_t k = 0; k < sizeof positive / sizeof positive[0]; k++) {
-        double v = *scalar_field(p, positive[k]);
-        if (!(v > 0.0)) return fail(issue, positive[k], 0, v, "must be positive");
+    for (size_t k = 0; k < CV_N_SCALARS; k++) {
+        double v = scalar_value(p, &scalars[k]);
+        if (scalars[k].rule == CV_RULE_POSITIVE && !(v > 0.0))
+            return fail(issue, scalars[k].id, 0, v, "must be positive");
     }
-    for (size_t k = 0; k < sizeof non_negative / sizeof non_negative[0]; k++) {
-        double v = *scalar_field(p, non_negative[k]);
-        if (v < 0.0) return fail(issue, non_negative[k], 0, v, "must not be negative");
+    for (size_t k = 0; k < CV_N_SCALARS; k++) {
+        double v = scalar_value(p, &scalars[k]);
+        if (scalars[k].rule == CV_RULE_NON_NEGATIVE && v < 0.0)
+            return fail(issue, scalars[k].id, 0, v, "must not be negative");
     }
     for (int i = 0; i < n; i++)
         if (!(p->frequency[i] > 0.0))

@@ -13,6 +13,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* Generated at build time from fmu/interface.py: CV_SCALAR_PARAMETERS(X), the one list of the
+ * scalar vehicle parameters, X(ID, field, VR, RULE) (fmu/native/carbody/parameters.py). */
+#include "cv_parameters.h"
+
+/* The rule of a scalar parameter (its declared minimum in the interface table). */
+#define CV_RULE_POSITIVE 1     /* > 0 */
+#define CV_RULE_NON_NEGATIVE 2 /* >= 0 */
+
 /* Flexible modes: at most CV_BEAM_MAX_MODES for the uniform beam of the parameters (flex.n_modes),
  * at most CV_MAX_MODES for a carbody description (docs/design.md §7.2). */
 #define CV_BEAM_MAX_MODES 4
@@ -50,10 +58,9 @@ typedef struct {
  * With a carbody description (carbody != NULL) the carbody fields, n_modes, frequency and
  * damping_ratio are the description's (the FMU copies them) and the bogies sit at its
  * suspension points. */
+#define CV_PARAM_FIELD(id, field, vr, rule) double field;
 typedef struct {
-    double carbody_mass, carbody_pitch_inertia, carbody_length;
-    double bogie_mass, bogie_pitch_inertia, bogie_half_spacing, half_wheelbase;
-    double secondary_stiffness, secondary_damping, primary_stiffness, primary_damping;
+    CV_SCALAR_PARAMETERS(CV_PARAM_FIELD) /* carbody_mass, ..., primary_damping [SI] */
     int n_modes;
     double frequency[CV_MAX_MODES];        /* f_i [Hz], i < n_modes used (all checked) */
     double damping_ratio[CV_MAX_MODES];    /* xi_i [-] */
@@ -61,19 +68,11 @@ typedef struct {
     const cv_carbody *carbody;             /* NULL: the uniform beam of these fields */
 } cv_params;
 
-/* Which parameter a validation failure concerns (index for the arrays). */
+/* Which parameter a validation failure concerns (index for the arrays): the scalars
+ * CV_P_CARBODY_MASS .. CV_P_PRIMARY_DAMPING in value-reference order, then the others. */
+#define CV_PARAM_ID(id, field, vr, rule) CV_P_##id,
 typedef enum {
-    CV_P_CARBODY_MASS,
-    CV_P_CARBODY_PITCH_INERTIA,
-    CV_P_CARBODY_LENGTH,
-    CV_P_BOGIE_MASS,
-    CV_P_BOGIE_PITCH_INERTIA,
-    CV_P_BOGIE_HALF_SPACING,
-    CV_P_HALF_WHEELBASE,
-    CV_P_SECONDARY_STIFFNESS,
-    CV_P_SECONDARY_DAMPING,
-    CV_P_PRIMARY_STIFFNESS,
-    CV_P_PRIMARY_DAMPING,
+    CV_SCALAR_PARAMETERS(CV_PARAM_ID)
     CV_P_N_MODES,
     CV_P_FREQUENCY,
     CV_P_DAMPING_RATIO,

@@ -43,6 +43,7 @@ from ...interface import (
 )
 from .. import package
 from ..package import NativeFmuSpec, NativeVariable
+from .parameters import PARAMETERS_HEADER, parameters_header
 
 __all__ = [
     "CARBODY",
@@ -290,10 +291,22 @@ CARBODY = NativeFmuSpec(
     default_experiment=(0.0, 60.0, 1e-3),
     shaping=(
         _HERE / "spec.py",
+        _HERE / "parameters.py",
         _HERE.parent / "documentation.py",
         _HERE.parent.parent / "interface.py",
     ),
     model_dir=_HERE,
+    generated={PARAMETERS_HEADER: parameters_header},
+    hooks=(
+        "model_data_size",
+        "model_instantiate",
+        "model_init",
+        "model_exit_initialization",
+        "model_get",
+        "model_values_changed",
+        "model_set_input_derivative",
+        "model_state",
+    ),
 )
 
 

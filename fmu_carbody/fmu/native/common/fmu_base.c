@@ -131,9 +131,10 @@ fmu_instance *fmu_create(int fmi_version, const char *name, const fmu_host *host
     size_t len = strlen(name);
     size_t rlen = resources ? strlen(resources) : 0;
     inst->name = (char *)host->alloc(host->ctx, len + 1);
-    inst->model = host->alloc(host->ctx, model_data_size());
+    size_t model_size = model_data_size(); /* 0: the model keeps no memory */
+    inst->model = model_size ? host->alloc(host->ctx, model_size) : NULL;
     inst->resources = resources ? (char *)host->alloc(host->ctx, rlen + 1) : NULL;
-    if (!inst->name || !inst->model || (resources && !inst->resources)) {
+    if (!inst->name || (model_size && !inst->model) || (resources && !inst->resources)) {
         create_error(host, name, "Instantiate: out of memory");
         release_parts(host, inst);
         return NULL;
@@ -183,7 +184,7 @@ void fmu_destroy(fmu_instance *inst) {
         inst->snapshots = next;
     }
     model_free(inst);
-    host.release(host.ctx, inst->model);
+    if (inst->model) host.release(host.ctx, inst->model);
     if (inst->resources) host.release(host.ctx, inst->resources);
     host.release(host.ctx, inst->name);
     host.release(host.ctx, inst);
@@ -500,8 +501,8 @@ uint32_t fmu_get_u32(const unsigned char *p) {
 }
 double fmu_get_f64(const unsigned char *p) { return le_get_f64(p); }
 
-int fmu_check_built_state(const unsigned char *blob, const double *values, int phase,
-                          int (*check_params)(const double *values, char *rule, size_t size),
+int fmu_check_built_state(const fmu_instance *inst, const unsigned char *blob,
+                          const double *values, int phase, fmu_param_check check_params,
                           char *why, size_t why_size) {
     uint32_t built = fmu_get_u32(blob);
     if (built > 1 || built != (phase == FMU_STEP || phase == FMU_TERMINATED)) {
@@ -509,7 +510,7 @@ int fmu_check_built_state(const unsigned char *blob, const double *values, int p
         return 1;
     }
     char rule[400];
-    if (built && check_params(values, rule, sizeof rule)) {
+    if (built && check_params(inst, values, rule, sizeof rule)) {
         snprintf(why, why_size, "an initialised state with an invalid parameter %s", rule);
         return 1;
     }

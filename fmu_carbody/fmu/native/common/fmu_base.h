@@ -90,32 +90,44 @@ struct fmu_instance {
 };
 
 /* ------------------------------------------------------------------ hooks of the model */
+/* model_do_step is required; every other hook is optional: a model defines those it uses,
+ * its spec lists them (NativeFmuSpec.hooks: FMU_HAS_<HOOK> in fmu_variables.h) and the
+ * others take the defaults of model_defaults.c, named after each declaration below. */
+/* Default 0: no model memory (inst->model is NULL). */
 size_t model_data_size(void);
 /* Once at instantiation, before model_init (inst->resources is set, the model's memory is
  * uninitialised): load what the instance keeps for its life, e.g. data in resources/. 0, or 1
- * with why (the instance is then not created: Error at instantiation). */
+ * with why (the instance is then not created: Error at instantiation). Default 0. */
 int model_instantiate(fmu_instance *inst, char *why, size_t why_size);
 /* A clean model at instantiation and reset (parameters and inputs are in inst->values). At
- * instantiation the model's memory is uninitialised: set every field the model reads. */
+ * instantiation the model's memory is uninitialised: set every field the model reads.
+ * Default: nothing. */
 void model_init(fmu_instance *inst);
-/* Release what the model allocated (through inst->host) before a reset and at free. */
+/* Release what the model allocated (through inst->host) before a reset and at free.
+ * Default: nothing. */
 void model_free(fmu_instance *inst);
-/* Validate the parameters and build the model; on failure log and return FMU_ERROR. */
+/* Validate the parameters and build the model; on failure log and return FMU_ERROR.
+ * Default FMU_OK. */
 fmu_status model_exit_initialization(fmu_instance *inst);
-/* One communication step; FMU_DISCARD leaves the model untouched. */
+/* Required. One communication step; FMU_DISCARD leaves the model untouched. */
 fmu_status model_do_step(fmu_instance *inst, double t, double h);
-/* Value of an output or a derived variable: 1 if the model supplies *value, else 0. */
+/* Value of an output or a derived variable: 1 if the model supplies *value, else 0 (the
+ * stored value is read). Default 0. */
 int model_get(fmu_instance *inst, unsigned vr, double *value);
-/* After an fmi*Set* call that changed inputs and/or parameters. */
+/* After an fmi*Set* call that changed inputs and/or parameters. Default: nothing (no
+ * feedthrough: outputs change in doStep). */
 void model_values_changed(fmu_instance *inst, int inputs, int parameters);
-/* fmi2SetRealInputDerivatives for one (valid Real input) variable. */
+/* fmi2SetRealInputDerivatives for one (valid Real input) variable. Default Error; required
+ * when canInterpolateInputs. */
 fmu_status model_set_input_derivative(fmu_instance *inst, unsigned vr, int order,
                                       double value);
 /* fmi2GetRealOutputDerivatives / fmi3GetOutputDerivatives for one Real output and an order
- * in 1..FMU_MAX_OUTPUT_DERIVATIVE_ORDER (checked by the caller). */
+ * in 1..FMU_MAX_OUTPUT_DERIVATIVE_ORDER (checked by the caller). Default Error; required
+ * when maxOutputDerivativeOrder > 0. */
 fmu_status model_get_output_derivative(fmu_instance *inst, unsigned vr, int order,
                                        double *value);
-/* FMU state: the model's dynamic part as a fixed-size little-endian blob. */
+/* FMU state: the model's dynamic part as a fixed-size little-endian blob. The four hooks
+ * go together (FMU_HAS_MODEL_STATE); default a blob of 0 bytes, always accepted. */
 size_t model_snapshot_size(void);
 void model_save(const fmu_instance *inst, unsigned char *blob);
 /* 0 if blob (with the snapshot's values and phase) may be applied, else 1 with a reason. */
@@ -191,9 +203,13 @@ double fmu_get_f64(const unsigned char *p);
 
 /* For a model blob that starts with a "built" flag (u32, 1 once initialised): 0 when the flag
  * agrees with the phase and, for a built state, the parameters pass check_params (a model's
- * rules: returns nonzero and writes the rule into its buffer); else 1 with the reason in why. */
-int fmu_check_built_state(const unsigned char *blob, const double *values, int phase,
-                          int (*check_params)(const double *values, char *rule, size_t size),
+ * rules on the restored values, for inst: returns nonzero and writes the parameter and its
+ * rule into its buffer); else 1 with the reason in why. The one check of a restored built
+ * state every model shares (docs/design.md §7.5). */
+typedef int (*fmu_param_check)(const fmu_instance *inst, const double *values, char *rule,
+                               size_t size);
+int fmu_check_built_state(const fmu_instance *inst, const unsigned char *blob,
+                          const double *values, int phase, fmu_param_check check_params,
                           char *why, size_t why_size);
 
 #endif

@@ -28,13 +28,7 @@ size_t model_snapshot_size(void) { return 4 + 16; }
 
 static skyhook_data *data(fmu_instance *inst) { return (skyhook_data *)inst->model; }
 
-int model_instantiate(fmu_instance *inst, char *why, size_t why_size) {
-    (void)inst, (void)why, (void)why_size; /* nothing kept for the instance's life */
-    return 0;
-}
-
 void model_init(fmu_instance *inst) { memset(data(inst), 0, sizeof(skyhook_data)); }
-void model_free(fmu_instance *inst) { (void)inst; }
 
 /* Skyhook.__post_init__'s rules: 0, or 1 with "NAME = VALUE: RULE". */
 static int check_params(const double *v, char *why, size_t size) {
@@ -112,7 +106,14 @@ int model_get(fmu_instance *inst, unsigned vr, double *value) {
     return 1;
 }
 
-/* model_values_changed and the derivative hooks: sampled_hooks.c. */
+/* model_values_changed and the derivative hooks: the defaults (model_defaults.c), those of a
+ * sampled controller. */
+
+/* The parameter rules on a restored state's values (fmu_check_built_state). */
+static int restored_params(const fmu_instance *inst, const double *v, char *why, size_t size) {
+    (void)inst;
+    return check_params(v, why, size);
+}
 
 void model_save(const fmu_instance *inst, unsigned char *blob) {
     const skyhook_data *d = (const skyhook_data *)inst->model;
@@ -123,8 +124,9 @@ void model_save(const fmu_instance *inst, unsigned char *blob) {
 
 int model_check(const fmu_instance *inst, const unsigned char *blob, const double *values,
                 const unsigned char *user_set, int phase, char *why, size_t why_size) {
-    (void)inst, (void)user_set;
-    if (fmu_check_built_state(blob, values, phase, check_params, why, why_size)) return 1;
+    (void)user_set;
+    if (fmu_check_built_state(inst, blob, values, phase, restored_params, why, why_size))
+        return 1;
     if (!isfinite(fmu_get_f64(blob + 4)) || !isfinite(fmu_get_f64(blob + 12))) {
         snprintf(why, why_size, "non-finite held force");
         return 1;

@@ -4,7 +4,8 @@ F_j = sat(−c_sky v_j, F_max) of :class:`fmu_carbody.cosim.control.Skyhook`, wi
 ``carbody.vel_bogie1/2`` and the outputs ``actuator.force[1..2]`` named as the CarbodyVertical
 variables they connect to. A sampled controller: the forces output at t_{k+1} are the law of
 the velocities input at t_k (no direct feedthrough), so every fixed-step master, Jacobi or
-Gauss-Seidel in any order, couples it with the same one-step delay (``controller_fmu.c`` of this folder).
+Gauss-Seidel in any order, couples it with the same one-step delay (``controller_fmu.c`` of
+this folder).
 """
 
 from __future__ import annotations
@@ -118,7 +119,7 @@ velocities, zero for a vehicle starting in equilibrium).</p>"""
 _HERE = Path(__file__).resolve().parent
 SKYHOOK = NativeFmuSpec(
     model_identifier=MODEL_IDENTIFIER,
-    model_sources=("controller_fmu.c", "sampled_hooks.c"),
+    model_sources=("controller_fmu.c",),
     model_headers=(),
     variables=skyhook_variables,
     description=(
@@ -130,6 +131,13 @@ SKYHOOK = NativeFmuSpec(
     default_experiment=(0.0, 60.0, 1e-3),
     shaping=(_HERE / "spec.py", _HERE.parent / "system_documentation.py"),
     model_dir=_HERE,
+    hooks=(
+        "model_data_size",
+        "model_init",
+        "model_exit_initialization",
+        "model_get",
+        "model_state",
+    ),
     can_interpolate_inputs=False,
 )
 

@@ -131,20 +131,13 @@ static int read_resource(fmu_instance *inst, linear_data *d) {
     return bad;
 }
 
-int model_instantiate(fmu_instance *inst, char *why, size_t why_size) {
-    /* controller.bin is read by model_init, at instantiation and reset alike, and a bad one
-     * is reported by exit-initialisation (docs/design.md §9.2): nothing to keep here */
-    (void)inst, (void)why, (void)why_size;
-    return 0;
-}
-
+/* controller.bin is read here, at instantiation and reset alike, and a bad one is reported by
+ * exit-initialisation (docs/design.md §9.2): model_instantiate keeps nothing (its default). */
 void model_init(fmu_instance *inst) {
     linear_data *d = data(inst);
     memset(d, 0, sizeof *d);
     d->loaded = !read_resource(inst, d);
 }
-
-void model_free(fmu_instance *inst) { (void)inst; }
 
 /* ------------------------------------------------------------------ the law */
 /* F = sat(C x + D u) as SampledController: sums in index order, then Python's
@@ -235,11 +228,14 @@ int model_get(fmu_instance *inst, unsigned vr, double *value) {
     return 1;
 }
 
-/* model_values_changed and the derivative hooks: sampled_hooks.c. */
+/* model_values_changed and the derivative hooks: the defaults (model_defaults.c), those of a
+ * sampled controller. */
 
 /* ------------------------------------------------------------------ FMU state */
-static int no_parameters(const double *values, char *why, size_t size) {
-    (void)values, (void)why, (void)size; /* the law is the resource's: nothing to check */
+static int no_parameters(const fmu_instance *inst, const double *values, char *why,
+                         size_t size) {
+    /* the law is the resource's: nothing to check */
+    (void)inst, (void)values, (void)why, (void)size;
     return 0;
 }
 
@@ -254,7 +250,7 @@ int model_check(const fmu_instance *inst, const unsigned char *blob, const doubl
                 const unsigned char *user_set, int phase, char *why, size_t why_size) {
     (void)user_set;
     const linear_data *d = (const linear_data *)inst->model;
-    if (fmu_check_built_state(blob, values, phase, no_parameters, why, why_size)) return 1;
+    if (fmu_check_built_state(inst, blob, values, phase, no_parameters, why, why_size)) return 1;
     if (fmu_get_u32(blob) && !d->loaded) {
         snprintf(why, why_size,
                  "an initialised state, but this instance has no controller: %.300s", d->problem);

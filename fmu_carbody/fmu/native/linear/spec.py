@@ -213,7 +213,7 @@ def linear_spec(
     units = {v.unit: UNITS[v.unit] for v in variables}
     return NativeFmuSpec(
         model_identifier=MODEL_IDENTIFIER,
-        model_sources=("linear_fmu.c", "sampled_hooks.c"),
+        model_sources=("linear_fmu.c",),
         model_headers=(),
         variables=lambda: list(variables),
         description=(
@@ -226,6 +226,13 @@ def linear_spec(
         default_experiment=(0.0, 60.0, float(real.step_s)),
         shaping=(_HERE / "spec.py", _HERE.parent / "system_documentation.py"),
         model_dir=_HERE,
+        hooks=(
+            "model_data_size",
+            "model_init",
+            "model_exit_initialization",
+            "model_get",
+            "model_state",
+        ),
         resources=resources,
         can_interpolate_inputs=False,
         defines={"LC_N_STATES": real.A.shape[0], "LC_N_INPUTS": len(real.inputs)},

@@ -56,11 +56,6 @@ static tr_memory memory(fmu_instance *inst) {
     return m;
 }
 
-int model_instantiate(fmu_instance *inst, char *why, size_t why_size) {
-    (void)inst, (void)why, (void)why_size; /* nothing kept for the instance's life */
-    return 0;
-}
-
 void model_init(fmu_instance *inst) {
     track_data *d = data(inst);
     memset(d, 0, sizeof *d);
@@ -312,11 +307,6 @@ void model_values_changed(fmu_instance *inst, int inputs, int parameters) {
     if (parameters) data(inst)->cached = 0;
 }
 
-fmu_status model_set_input_derivative(fmu_instance *inst, unsigned vr, int order, double value) {
-    (void)inst, (void)vr, (void)order, (void)value; /* no inputs: fmu_base refuses first */
-    return FMU_OK;
-}
-
 /* Order 1: the time derivative at the communication point t, as the standard defines it, of
  * the function of t each output is: of track.z[j] V dz/ds(s_j) (= track.velocity[j], the
  * derivative of the realisation's spline); of the chord track.dz[j] (V dz/ds(s_j(t + h)) -
@@ -338,10 +328,16 @@ void model_save(const fmu_instance *inst, unsigned char *blob) {
     fmu_put_u32(blob, ((const track_data *)inst->model)->built);
 }
 
+/* The parameter rules on a restored state's values (fmu_check_built_state). */
+static int restored_params(const fmu_instance *inst, const double *v, char *why, size_t size) {
+    (void)inst;
+    return check_params(v, why, size);
+}
+
 int model_check(const fmu_instance *inst, const unsigned char *blob, const double *values,
                 const unsigned char *user_set, int phase, char *why, size_t why_size) {
-    (void)inst, (void)user_set;
-    return fmu_check_built_state(blob, values, phase, check_params, why, why_size);
+    (void)user_set;
+    return fmu_check_built_state(inst, blob, values, phase, restored_params, why, why_size);
 }
 
 void model_load(fmu_instance *inst, const unsigned char *blob) {
