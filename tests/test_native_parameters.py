@@ -73,6 +73,7 @@ def test_the_c_names_no_scalar_parameter_by_hand(path):
         assert not re.search(hand, text, re.M), (path.name, ident)
         assert f"v[{vr}]" not in text, (path.name, vr)
         assert f"&a->{field}" not in text, (path.name, field)
+        assert not re.search(rf"p->{field} = p?v\[", text), (path.name, field)
 
 
 def test_a_rule_the_core_does_not_know_is_refused(monkeypatch):

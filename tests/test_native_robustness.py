@@ -27,8 +27,8 @@ from .native_support import set_state as _set_state
 
 FMI = [2, 3]
 N_MODES_VR = [v.name for v in CARBODY.variables()].index("flex.n_modes")
-#: Start of the model blob in a serialised state (common/fmu_base.c: header, 8-byte values and
-#: 1-byte flags of every variable) and of its slope-estimate sample count (carbody/carbody_fmu.c).
+#: Start of the model blob in a serialised state and of its slope-estimate sample count (the
+#: layout table of docs/design.md §7.5: header, 8-byte values and 1-byte flags of every variable).
 MODEL_BLOB = 688 + 9 * len(CARBODY.variables())
 N_HISTORY = MODEL_BLOB + 16
 

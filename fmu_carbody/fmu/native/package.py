@@ -59,7 +59,7 @@ COMMON_HEADERS = ("fmu_base.h", "native_fp.h", "byte_codec.h")
 GENERATED_HEADER = "fmu_variables.h"
 #: The model hooks of ``common/fmu_base.h`` a model may leave out (``model_do_step`` it may
 #: not): each has a default in ``common/model_defaults.c``; ``model_state`` stands for the
-#: four FMU-state hooks, which go together (docs/design.md §7.4).
+#: four FMU-state hooks, which go together (docs/design.md §7.1).
 OPTIONAL_HOOKS = (
     "model_data_size",
     "model_instantiate",

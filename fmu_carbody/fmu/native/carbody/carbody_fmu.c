@@ -54,10 +54,20 @@ typedef struct {
     cv_carbody carbody;
 } carbody_data;
 
-#define BLOB_FLAGS 5
-#define BLOB_BYTES                                                                         \
-    (4 * BLOB_FLAGS + 8 * (CV_MAX_STATES + CV_N_INPUTS + CV_N_TRACK + CV_HISTORY +         \
-                           CV_HISTORY * CV_N_TRACK + CV_N_TRACK))
+/* The model blob of the FMU state (docs/design.md §7.5), little-endian: byte offsets of the
+ * five u32 flags, then the f64 arrays. */
+#define BLOB_BUILT 0
+#define BLOB_HAVE_LAST_Z 4
+#define BLOB_SLOPE_SEEN 8
+#define BLOB_WARNED_SLOPE 12
+#define BLOB_N_HISTORY 16
+#define BLOB_X 20                                          /* x[CV_MAX_STATES] */
+#define BLOB_U_EFF (BLOB_X + 8 * CV_MAX_STATES)            /* u_eff[CV_N_INPUTS] */
+#define BLOB_LAST_Z (BLOB_U_EFF + 8 * CV_N_INPUTS)         /* last_z[CV_N_TRACK] */
+#define BLOB_HIST_T (BLOB_LAST_Z + 8 * CV_N_TRACK)         /* hist_t[CV_HISTORY] */
+#define BLOB_HIST_Z (BLOB_HIST_T + 8 * CV_HISTORY)         /* hist_z[CV_HISTORY][CV_N_TRACK] */
+#define BLOB_SLOPE (BLOB_HIST_Z + 8 * CV_HISTORY * CV_N_TRACK) /* slope[CV_N_TRACK] */
+#define BLOB_BYTES (BLOB_SLOPE + 8 * CV_N_TRACK)
 
 size_t model_data_size(void) { return sizeof(carbody_data); }
 size_t model_snapshot_size(void) { return BLOB_BYTES; }
@@ -479,21 +489,33 @@ fmu_status model_set_input_derivative(fmu_instance *inst, unsigned vr, int order
 
 /* ------------------------------------------------------------------ FMU state blob */
 
+static void put_f64s(unsigned char *p, const double *v, int n) {
+    for (int i = 0; i < n; i++) fmu_put_f64(p + 8 * i, v[i]);
+}
+static void get_f64s(const unsigned char *p, double *v, int n) {
+    for (int i = 0; i < n; i++) v[i] = fmu_get_f64(p + 8 * i);
+}
+/* 1 if every one of the n f64 at p is finite. */
+static int finite_f64s(const unsigned char *p, int n) {
+    for (int i = 0; i < n; i++)
+        if (!isfinite(fmu_get_f64(p + 8 * i))) return 0;
+    return 1;
+}
+
 void model_save(const fmu_instance *inst, unsigned char *b) {
     const carbody_data *d = (const carbody_data *)inst->model;
-    fmu_put_u32(b, d->built);
-    fmu_put_u32(b + 4, d->have_last_z);
-    fmu_put_u32(b + 8, d->slope_seen);
-    fmu_put_u32(b + 12, d->warned_slope);
-    fmu_put_u32(b + 16, d->n_history);
-    unsigned char *p = b + 4 * BLOB_FLAGS;
-    for (int i = 0; i < CV_MAX_STATES; i++, p += 8) fmu_put_f64(p, d->x[i]);
-    for (int i = 0; i < CV_N_INPUTS; i++, p += 8) fmu_put_f64(p, d->u_eff[i]);
-    for (int i = 0; i < CV_N_TRACK; i++, p += 8) fmu_put_f64(p, d->last_z[i]);
-    for (int i = 0; i < CV_HISTORY; i++, p += 8) fmu_put_f64(p, d->hist_t[i]);
+    fmu_put_u32(b + BLOB_BUILT, d->built);
+    fmu_put_u32(b + BLOB_HAVE_LAST_Z, d->have_last_z);
+    fmu_put_u32(b + BLOB_SLOPE_SEEN, d->slope_seen);
+    fmu_put_u32(b + BLOB_WARNED_SLOPE, d->warned_slope);
+    fmu_put_u32(b + BLOB_N_HISTORY, d->n_history);
+    put_f64s(b + BLOB_X, d->x, CV_MAX_STATES);
+    put_f64s(b + BLOB_U_EFF, d->u_eff, CV_N_INPUTS);
+    put_f64s(b + BLOB_LAST_Z, d->last_z, CV_N_TRACK);
+    put_f64s(b + BLOB_HIST_T, d->hist_t, CV_HISTORY);
     for (int i = 0; i < CV_HISTORY; i++)
-        for (int j = 0; j < CV_N_TRACK; j++, p += 8) fmu_put_f64(p, d->hist_z[i][j]);
-    for (int j = 0; j < CV_N_TRACK; j++, p += 8) fmu_put_f64(p, d->slope[j]);
+        put_f64s(b + BLOB_HIST_Z + 8 * CV_N_TRACK * i, d->hist_z[i], CV_N_TRACK);
+    put_f64s(b + BLOB_SLOPE, d->slope, CV_N_TRACK);
 }
 
 /* The parameter rules on a restored state's values (fmu_check_built_state): "NAME (RULE)". */
@@ -512,40 +534,34 @@ int model_check(const fmu_instance *inst, const unsigned char *b, const double *
     (void)user_set;
     /* The built flag against the phase, and the parameters of a built state: shared. */
     if (fmu_check_built_state(inst, b, values, phase, restored_params, why, why_size)) return 1;
-    for (int k = 1; k < 4; k++) {
-        if (fmu_get_u32(b + 4 * k) > 1) {
+    static const int flags[] = {BLOB_HAVE_LAST_Z, BLOB_SLOPE_SEEN, BLOB_WARNED_SLOPE};
+    for (size_t k = 0; k < sizeof flags / sizeof flags[0]; k++) {
+        if (fmu_get_u32(b + flags[k]) > 1) {
             snprintf(why, why_size, "inconsistent model flags");
             return 1;
         }
     }
-    uint32_t n_history = fmu_get_u32(b + 16);
+    uint32_t n_history = fmu_get_u32(b + BLOB_N_HISTORY);
     if (n_history > CV_HISTORY) {
         snprintf(why, why_size, "slope-estimate history of %u samples (at most %d)",
                  (unsigned)n_history, CV_HISTORY);
         return 1;
     }
-    const unsigned char *p = b + 4 * BLOB_FLAGS;
-    for (int i = 0; i < CV_MAX_STATES; i++, p += 8) {
-        if (!isfinite(fmu_get_f64(p))) {
-            snprintf(why, why_size, "non-finite model state");
-            return 1;
-        }
+    if (!finite_f64s(b + BLOB_X, CV_MAX_STATES)) {
+        snprintf(why, why_size, "non-finite model state");
+        return 1;
     }
-    p += 8 * CV_N_INPUTS;
-    for (int i = 0; i < CV_N_TRACK; i++, p += 8) {
-        if (!isfinite(fmu_get_f64(p))) {
-            snprintf(why, why_size, "non-finite track history");
-            return 1;
-        }
+    if (!finite_f64s(b + BLOB_LAST_Z, CV_N_TRACK)) {
+        snprintf(why, why_size, "non-finite track history");
+        return 1;
     }
-    /* Slope-estimate history: finite, times increasing; the slope finite. */
-    const unsigned char *times = p;
-    for (int i = 0; i < CV_HISTORY + CV_HISTORY * CV_N_TRACK + CV_N_TRACK; i++, p += 8) {
-        if (!isfinite(fmu_get_f64(p))) {
-            snprintf(why, why_size, "non-finite slope-estimate history or slope");
-            return 1;
-        }
+    /* Slope-estimate history (hist_t, hist_z, then slope: contiguous): finite, times
+     * increasing; the slope finite. */
+    if (!finite_f64s(b + BLOB_HIST_T, (BLOB_BYTES - BLOB_HIST_T) / 8)) {
+        snprintf(why, why_size, "non-finite slope-estimate history or slope");
+        return 1;
     }
+    const unsigned char *times = b + BLOB_HIST_T;
     if (n_history == CV_HISTORY && !(fmu_get_f64(times) < fmu_get_f64(times + 8))) {
         snprintf(why, why_size, "slope-estimate history with times out of order");
         return 1;
@@ -555,19 +571,18 @@ int model_check(const fmu_instance *inst, const unsigned char *b, const double *
 
 void model_load(fmu_instance *inst, const unsigned char *b) {
     carbody_data *d = data(inst);
-    d->built = fmu_get_u32(b);
-    d->have_last_z = fmu_get_u32(b + 4);
-    d->slope_seen = fmu_get_u32(b + 8);
-    d->warned_slope = fmu_get_u32(b + 12);
-    d->n_history = fmu_get_u32(b + 16);
-    const unsigned char *p = b + 4 * BLOB_FLAGS;
-    for (int i = 0; i < CV_MAX_STATES; i++, p += 8) d->x[i] = fmu_get_f64(p);
-    for (int i = 0; i < CV_N_INPUTS; i++, p += 8) d->u_eff[i] = fmu_get_f64(p);
-    for (int i = 0; i < CV_N_TRACK; i++, p += 8) d->last_z[i] = fmu_get_f64(p);
-    for (int i = 0; i < CV_HISTORY; i++, p += 8) d->hist_t[i] = fmu_get_f64(p);
+    d->built = fmu_get_u32(b + BLOB_BUILT);
+    d->have_last_z = fmu_get_u32(b + BLOB_HAVE_LAST_Z);
+    d->slope_seen = fmu_get_u32(b + BLOB_SLOPE_SEEN);
+    d->warned_slope = fmu_get_u32(b + BLOB_WARNED_SLOPE);
+    d->n_history = fmu_get_u32(b + BLOB_N_HISTORY);
+    get_f64s(b + BLOB_X, d->x, CV_MAX_STATES);
+    get_f64s(b + BLOB_U_EFF, d->u_eff, CV_N_INPUTS);
+    get_f64s(b + BLOB_LAST_Z, d->last_z, CV_N_TRACK);
+    get_f64s(b + BLOB_HIST_T, d->hist_t, CV_HISTORY);
     for (int i = 0; i < CV_HISTORY; i++)
-        for (int j = 0; j < CV_N_TRACK; j++, p += 8) d->hist_z[i][j] = fmu_get_f64(p);
-    for (int j = 0; j < CV_N_TRACK; j++, p += 8) d->slope[j] = fmu_get_f64(p);
+        get_f64s(b + BLOB_HIST_Z + 8 * CV_N_TRACK * i, d->hist_z[i], CV_N_TRACK);
+    get_f64s(b + BLOB_SLOPE, d->slope, CV_N_TRACK);
     d->init_valid = 0;
     if (d->built) {
         cv_params params;

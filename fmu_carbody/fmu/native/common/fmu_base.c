@@ -470,16 +470,29 @@ fmu_status fmu_get_output_derivatives(fmu_instance *inst, const char *fn, const 
 
 /* ------------------------------------------------------------------ FMU state */
 
-/* Serialised format, version 2 (docs/design.md §7.5), all integers little-endian:
- *   0  "NFMUSTAT"            8  format version (u32)   12 FMI version (u32)
- *   16 model identifier (64 bytes, NUL padded)         80 instantiation token (64 bytes)
- *   144 number of variables (u32)  148 model blob size (u32)  152 phase (u32)
- *   156 failed (u32)  160 time (f64)  168 start time (f64)  176 failure message (512 bytes)
- *   688 values (f64 each), user-set flags (1 byte each), model blob, FNV-1a 64 checksum. */
+/* Serialised format, version 2 (docs/design.md §7.5, the table there), little-endian: the
+ * byte offsets of the header fields, then the values (f64 each), the user-set flags (1 byte
+ * each), the model blob and the FNV-1a 64 checksum of all before. */
 /* Version 2: the CarbodyVertical model blob holds the slope-estimate history. States of
  * version 1 (builds before track.estimate_slope, another variable list) are refused. */
 #define STATE_VERSION 2u
-#define OFF_VALUES (176u + FMU_FAILURE_SIZE)
+#define ST_TEXT 64u                                /* identifier and token: NUL padded */
+#define ST_MAGIC 0u                                /* "NFMUSTAT" */
+#define ST_VERSION 8u                              /* u32: STATE_VERSION */
+#define ST_FMI_VERSION 12u                         /* u32: 2 or 3 */
+#define ST_MODEL_IDENTIFIER 16u                    /* ST_TEXT bytes */
+#define ST_TOKEN (ST_MODEL_IDENTIFIER + ST_TEXT)   /* ST_TEXT bytes */
+#define ST_N_VARIABLES (ST_TOKEN + ST_TEXT)        /* u32 */
+#define ST_BLOB_SIZE (ST_N_VARIABLES + 4u)         /* u32: model_snapshot_size() */
+#define ST_PHASE (ST_BLOB_SIZE + 4u)               /* u32: fmu_phase */
+#define ST_FAILED (ST_PHASE + 4u)                  /* u32: 0 or 1 */
+#define ST_TIME (ST_FAILED + 4u)                   /* f64 */
+#define ST_START_TIME (ST_TIME + 8u)               /* f64 */
+#define ST_FAILURE (ST_START_TIME + 8u)            /* FMU_FAILURE_SIZE bytes, NUL-terminated */
+#define OFF_VALUES (ST_FAILURE + FMU_FAILURE_SIZE) /* FMU_N_VARIABLES f64, then the flags */
+/* The layout of docs/design.md §7.5: naming the offsets changed no byte. */
+typedef char st_assert_layout[(ST_N_VARIABLES == 144u && ST_FAILURE == 176u &&
+                               OFF_VALUES == 688u) ? 1 : -1];
 
 
 static size_t state_bytes(void) {
@@ -527,18 +540,18 @@ static void put_text(unsigned char *p, const char *text, size_t size) {
 static void encode(const fmu_instance *inst, unsigned char *b) {
     size_t size = state_bytes();
     memset(b, 0, size);
-    memcpy(b, "NFMUSTAT", 8);
-    fmu_put_u32(b + 8, STATE_VERSION);
-    fmu_put_u32(b + 12, (uint32_t)inst->fmi_version);
-    put_text(b + 16, FMU_MODEL_IDENTIFIER, 64);
-    put_text(b + 80, FMU_INSTANTIATION_TOKEN, 64);
-    fmu_put_u32(b + 144, FMU_N_VARIABLES);
-    fmu_put_u32(b + 148, (uint32_t)model_snapshot_size());
-    fmu_put_u32(b + 152, (uint32_t)inst->phase);
-    fmu_put_u32(b + 156, (uint32_t)inst->failed);
-    fmu_put_f64(b + 160, inst->time);
-    fmu_put_f64(b + 168, inst->start_time);
-    put_text(b + 176, inst->failure, FMU_FAILURE_SIZE);
+    memcpy(b + ST_MAGIC, "NFMUSTAT", 8);
+    fmu_put_u32(b + ST_VERSION, STATE_VERSION);
+    fmu_put_u32(b + ST_FMI_VERSION, (uint32_t)inst->fmi_version);
+    put_text(b + ST_MODEL_IDENTIFIER, FMU_MODEL_IDENTIFIER, ST_TEXT);
+    put_text(b + ST_TOKEN, FMU_INSTANTIATION_TOKEN, ST_TEXT);
+    fmu_put_u32(b + ST_N_VARIABLES, FMU_N_VARIABLES);
+    fmu_put_u32(b + ST_BLOB_SIZE, (uint32_t)model_snapshot_size());
+    fmu_put_u32(b + ST_PHASE, (uint32_t)inst->phase);
+    fmu_put_u32(b + ST_FAILED, (uint32_t)inst->failed);
+    fmu_put_f64(b + ST_TIME, inst->time);
+    fmu_put_f64(b + ST_START_TIME, inst->start_time);
+    put_text(b + ST_FAILURE, inst->failure, FMU_FAILURE_SIZE);
     unsigned char *p = b + OFF_VALUES;
     for (int i = 0; i < FMU_N_VARIABLES; i++, p += 8) fmu_put_f64(p, inst->values[i]);
     for (int i = 0; i < FMU_N_VARIABLES; i++) *p++ = inst->user_set[i];
@@ -562,26 +575,28 @@ static int check_bytes(const fmu_instance *inst, const unsigned char *b, size_t 
                  size, FMU_MODEL_IDENTIFIER, expect);
         return 1;
     }
-    if (memcmp(b, "NFMUSTAT", 8) != 0) {
+    if (memcmp(b + ST_MAGIC, "NFMUSTAT", 8) != 0) {
         snprintf(why, why_size, "not a serialised FMU state (bad magic)");
         return 1;
     }
-    if (fmu_get_u32(b + 8) != STATE_VERSION) {
+    if (fmu_get_u32(b + ST_VERSION) != STATE_VERSION) {
         snprintf(why, why_size, "state format version %u; this FMU reads version %u",
-                 (unsigned)fmu_get_u32(b + 8), STATE_VERSION);
+                 (unsigned)fmu_get_u32(b + ST_VERSION), STATE_VERSION);
         return 1;
     }
-    if (fmu_get_u32(b + 12) != (uint32_t)inst->fmi_version) {
+    if (fmu_get_u32(b + ST_FMI_VERSION) != (uint32_t)inst->fmi_version) {
         snprintf(why, why_size, "state of an FMI %u instance, this is FMI %d",
-                 (unsigned)fmu_get_u32(b + 12), inst->fmi_version);
+                 (unsigned)fmu_get_u32(b + ST_FMI_VERSION), inst->fmi_version);
         return 1;
     }
-    if (!text_equals(b + 16, FMU_MODEL_IDENTIFIER, 64) || !text_equals(b + 80, FMU_INSTANTIATION_TOKEN, 64)) {
+    if (!text_equals(b + ST_MODEL_IDENTIFIER, FMU_MODEL_IDENTIFIER, ST_TEXT) ||
+        !text_equals(b + ST_TOKEN, FMU_INSTANTIATION_TOKEN, ST_TEXT)) {
         snprintf(why, why_size, "state of another model or build (model identifier or "
                  "instantiation token differ)");
         return 1;
     }
-    if (fmu_get_u32(b + 144) != FMU_N_VARIABLES || fmu_get_u32(b + 148) != model_snapshot_size()) {
+    if (fmu_get_u32(b + ST_N_VARIABLES) != FMU_N_VARIABLES ||
+        fmu_get_u32(b + ST_BLOB_SIZE) != model_snapshot_size()) {
         snprintf(why, why_size, "state with another variable layout");
         return 1;
     }
@@ -589,11 +604,12 @@ static int check_bytes(const fmu_instance *inst, const unsigned char *b, size_t 
         snprintf(why, why_size, "checksum mismatch: the state bytes are corrupted");
         return 1;
     }
-    uint32_t phase = fmu_get_u32(b + 152), failed = fmu_get_u32(b + 156);
+    uint32_t phase = fmu_get_u32(b + ST_PHASE), failed = fmu_get_u32(b + ST_FAILED);
     if (!(phase == FMU_INSTANTIATED || phase == FMU_INITIALIZATION || phase == FMU_STEP ||
           phase == FMU_TERMINATED || phase == FMU_FAILED) ||
-        failed > 1 || (failed == 1) != (phase == FMU_FAILED) || b[176 + FMU_FAILURE_SIZE - 1] != 0 ||
-        !isfinite(fmu_get_f64(b + 160)) || !isfinite(fmu_get_f64(b + 168))) {
+        failed > 1 || (failed == 1) != (phase == FMU_FAILED) ||
+        b[ST_FAILURE + FMU_FAILURE_SIZE - 1] != 0 ||
+        !isfinite(fmu_get_f64(b + ST_TIME)) || !isfinite(fmu_get_f64(b + ST_START_TIME))) {
         snprintf(why, why_size, "inconsistent state header (phase, failure flag or time)");
         return 1;
     }
@@ -615,11 +631,11 @@ static int check_bytes(const fmu_instance *inst, const unsigned char *b, size_t 
 }
 
 static void apply(fmu_instance *inst, const unsigned char *b) {
-    inst->phase = (fmu_phase)fmu_get_u32(b + 152);
-    inst->failed = (int)fmu_get_u32(b + 156);
-    inst->time = fmu_get_f64(b + 160);
-    inst->start_time = fmu_get_f64(b + 168);
-    memcpy(inst->failure, b + 176, sizeof inst->failure);
+    inst->phase = (fmu_phase)fmu_get_u32(b + ST_PHASE);
+    inst->failed = (int)fmu_get_u32(b + ST_FAILED);
+    inst->time = fmu_get_f64(b + ST_TIME);
+    inst->start_time = fmu_get_f64(b + ST_START_TIME);
+    memcpy(inst->failure, b + ST_FAILURE, sizeof inst->failure);
     const unsigned char *p = b + OFF_VALUES;
     for (int i = 0; i < FMU_N_VARIABLES; i++, p += 8) inst->values[i] = fmu_get_f64(p);
     for (int i = 0; i < FMU_N_VARIABLES; i++) inst->user_set[i] = *p++;

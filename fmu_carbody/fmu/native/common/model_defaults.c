@@ -1,4 +1,4 @@
-/* Defaults of the optional model hooks of fmu_base.h (docs/design.md §7.4).
+/* Defaults of the optional model hooks of fmu_base.h (docs/design.md §7.1).
  *
  * A model defines only the hooks it uses; the build (package.py) writes FMU_HAS_<HOOK> into
  * fmu_variables.h for each hook the spec says the model defines, and every other hook takes

@@ -24,7 +24,12 @@ typedef struct {
 } skyhook_data;
 
 size_t model_data_size(void) { return sizeof(skyhook_data); }
-size_t model_snapshot_size(void) { return 4 + 16; }
+/* The model blob of the FMU state (docs/design.md §7.5): the built flag (u32), then the
+ * held forces (2 f64). */
+#define BLOB_BUILT 0
+#define BLOB_FORCE 4
+#define BLOB_BYTES (BLOB_FORCE + 16)
+size_t model_snapshot_size(void) { return BLOB_BYTES; }
 
 static skyhook_data *data(fmu_instance *inst) { return (skyhook_data *)inst->model; }
 
@@ -117,9 +122,9 @@ static int restored_params(const fmu_instance *inst, const double *v, char *why,
 
 void model_save(const fmu_instance *inst, unsigned char *blob) {
     const skyhook_data *d = (const skyhook_data *)inst->model;
-    fmu_put_u32(blob, d->built);
-    fmu_put_f64(blob + 4, d->force[0]);
-    fmu_put_f64(blob + 12, d->force[1]);
+    fmu_put_u32(blob + BLOB_BUILT, d->built);
+    fmu_put_f64(blob + BLOB_FORCE, d->force[0]);
+    fmu_put_f64(blob + BLOB_FORCE + 8, d->force[1]);
 }
 
 int model_check(const fmu_instance *inst, const unsigned char *blob, const double *values,
@@ -127,7 +132,8 @@ int model_check(const fmu_instance *inst, const unsigned char *blob, const doubl
     (void)user_set;
     if (fmu_check_built_state(inst, blob, values, phase, restored_params, why, why_size))
         return 1;
-    if (!isfinite(fmu_get_f64(blob + 4)) || !isfinite(fmu_get_f64(blob + 12))) {
+    if (!isfinite(fmu_get_f64(blob + BLOB_FORCE)) ||
+        !isfinite(fmu_get_f64(blob + BLOB_FORCE + 8))) {
         snprintf(why, why_size, "non-finite held force");
         return 1;
     }
@@ -136,7 +142,7 @@ int model_check(const fmu_instance *inst, const unsigned char *blob, const doubl
 
 void model_load(fmu_instance *inst, const unsigned char *blob) {
     skyhook_data *d = data(inst);
-    d->built = fmu_get_u32(blob);
-    d->force[0] = fmu_get_f64(blob + 4);
-    d->force[1] = fmu_get_f64(blob + 12);
+    d->built = fmu_get_u32(blob + BLOB_BUILT);
+    d->force[0] = fmu_get_f64(blob + BLOB_FORCE);
+    d->force[1] = fmu_get_f64(blob + BLOB_FORCE + 8);
 }

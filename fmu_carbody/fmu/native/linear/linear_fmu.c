@@ -52,7 +52,13 @@ typedef struct {
 } linear_data;
 
 size_t model_data_size(void) { return sizeof(linear_data); }
-size_t model_snapshot_size(void) { return 4u + 8u * (LC_NY + LC_NX); }
+/* The model blob of the FMU state (docs/design.md §7.5): the built flag (u32), the held
+ * forces (LC_NY f64), the controller state (LC_NX f64). */
+#define BLOB_BUILT 0u
+#define BLOB_FORCE 4u
+#define BLOB_X (BLOB_FORCE + 8u * LC_NY)
+#define BLOB_BYTES (BLOB_X + 8u * LC_NX)
+size_t model_snapshot_size(void) { return BLOB_BYTES; }
 
 static linear_data *data(fmu_instance *inst) { return (linear_data *)inst->model; }
 
@@ -241,9 +247,9 @@ static int no_parameters(const fmu_instance *inst, const double *values, char *w
 
 void model_save(const fmu_instance *inst, unsigned char *blob) {
     const linear_data *d = (const linear_data *)inst->model;
-    fmu_put_u32(blob, d->built);
-    for (int i = 0; i < LC_NY; i++) fmu_put_f64(blob + 4 + 8 * i, d->force[i]);
-    for (int i = 0; i < LC_NX; i++) fmu_put_f64(blob + 4 + 8 * (LC_NY + i), d->x[i]);
+    fmu_put_u32(blob + BLOB_BUILT, d->built);
+    for (int i = 0; i < LC_NY; i++) fmu_put_f64(blob + BLOB_FORCE + 8 * i, d->force[i]);
+    for (int i = 0; i < LC_NX; i++) fmu_put_f64(blob + BLOB_X + 8 * i, d->x[i]);
 }
 
 int model_check(const fmu_instance *inst, const unsigned char *blob, const double *values,
@@ -251,13 +257,13 @@ int model_check(const fmu_instance *inst, const unsigned char *blob, const doubl
     (void)user_set;
     const linear_data *d = (const linear_data *)inst->model;
     if (fmu_check_built_state(inst, blob, values, phase, no_parameters, why, why_size)) return 1;
-    if (fmu_get_u32(blob) && !d->loaded) {
+    if (fmu_get_u32(blob + BLOB_BUILT) && !d->loaded) {
         snprintf(why, why_size,
                  "an initialised state, but this instance has no controller: %.300s", d->problem);
         return 1;
     }
     for (int i = 0; i < LC_NY + LC_NX; i++) {
-        if (!isfinite(fmu_get_f64(blob + 4 + 8 * i))) {
+        if (!isfinite(fmu_get_f64(blob + BLOB_FORCE + 8 * i))) {
             snprintf(why, why_size, "non-finite %s", i < LC_NY ? "held force" : "state");
             return 1;
         }
@@ -267,7 +273,7 @@ int model_check(const fmu_instance *inst, const unsigned char *blob, const doubl
 
 void model_load(fmu_instance *inst, const unsigned char *blob) {
     linear_data *d = data(inst);
-    d->built = fmu_get_u32(blob);
-    for (int i = 0; i < LC_NY; i++) d->force[i] = fmu_get_f64(blob + 4 + 8 * i);
-    for (int i = 0; i < LC_NX; i++) d->x[i] = fmu_get_f64(blob + 4 + 8 * (LC_NY + i));
+    d->built = fmu_get_u32(blob + BLOB_BUILT);
+    for (int i = 0; i < LC_NY; i++) d->force[i] = fmu_get_f64(blob + BLOB_FORCE + 8 * i);
+    for (int i = 0; i < LC_NX; i++) d->x[i] = fmu_get_f64(blob + BLOB_X + 8 * i);
 }

@@ -47,7 +47,10 @@ typedef struct {
 } track_data;
 
 size_t model_data_size(void) { return sizeof(track_data); }
-size_t model_snapshot_size(void) { return 4; }
+/* The model blob of the FMU state (docs/design.md §7.5): the built flag (u32) alone. */
+#define BLOB_BUILT 0
+#define BLOB_BYTES 4
+size_t model_snapshot_size(void) { return BLOB_BYTES; }
 
 static track_data *data(fmu_instance *inst) { return (track_data *)inst->model; }
 
@@ -325,7 +328,7 @@ fmu_status model_get_output_derivative(fmu_instance *inst, unsigned vr, int orde
 /* ------------------------------------------------------------------ FMU state blob */
 
 void model_save(const fmu_instance *inst, unsigned char *blob) {
-    fmu_put_u32(blob, ((const track_data *)inst->model)->built);
+    fmu_put_u32(blob + BLOB_BUILT, ((const track_data *)inst->model)->built);
 }
 
 /* The parameter rules on a restored state's values (fmu_check_built_state). */
@@ -342,6 +345,6 @@ int model_check(const fmu_instance *inst, const unsigned char *blob, const doubl
 
 void model_load(fmu_instance *inst, const unsigned char *blob) {
     track_data *d = data(inst);
-    d->built = fmu_get_u32(blob);
+    d->built = fmu_get_u32(blob + BLOB_BUILT);
     d->cached = 0; /* the track itself follows the restored parameters on demand */
 }
