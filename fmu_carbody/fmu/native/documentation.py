@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from ... import __version__
 from ..documentation import (
     _CONVENTIONS_ITEMS,
@@ -19,64 +21,82 @@ from . import toolchain
 __all__ = ["render_native_index_html"]
 
 
-def render_native_index_html(fmi_version: int) -> str:
-    """The FMU's HTML documentation: variables, step semantics, statuses, platforms, use."""
-    inputs = [(v.name, v.unit, v.description) for v in INPUTS]
-    plats = ", ".join(
-        f"<code>{p.name}</code>" + (" (universal x86_64 + arm64)" if len(p.targets) > 1 else "")
-        for p in toolchain.platforms(fmi_version)
-    )
-    v = "2.0" if fmi_version == 2 else "3.0"
-    filename = "CarbodyVertical.fmu" if fmi_version == 2 else "CarbodyVertical_fmi3.fmu"
-    fn = "fmi2" if fmi_version == 2 else "fmi3"
+class _VersionText(NamedTuple):
+    """The parts of the page that differ between FMI 2.0 and 3.0."""
+
+    v: str  # "2.0" or "3.0"
+    filename: str
+    fn: str  # function prefix, fmi2 or fmi3
+    interp: str  # the input-derivatives paragraph
+    status_calls: str
+    binary: str
+    listed: str  # where the sources are listed
+    percent: str  # how messages are formatted
+    sequence: str  # the calling sequence of a C host
+
+
+def _version_text(fmi_version: int) -> _VersionText:
     if fmi_version == 2:
-        interp = (
-            "<p><b>Input derivatives.</b> <code>canInterpolateInputs</code> is true: "
-            "<code>fmi2SetRealInputDerivatives</code> with order 1 on <code>track.z[j]</code> "
-            "sets the slope over the coming step, i.e. it writes <code>track.dz[j]</code> "
-            "(<code>fmpy.simulate_fmu(..., set_input_derivatives=True)</code> passes the "
-            "slope of its input table this way). Derivatives of the other inputs, and orders "
-            "above 1, are accepted and do not enter the model (forces are held, the slope is "
-            "constant over a step).</p>"
+        return _VersionText(
+            v="2.0",
+            filename="CarbodyVertical.fmu",
+            fn="fmi2",
+            interp=(
+                "<p><b>Input derivatives.</b> <code>canInterpolateInputs</code> is true: "
+                "<code>fmi2SetRealInputDerivatives</code> with order 1 on <code>track.z[j]</code> "
+                "sets the slope over the coming step, i.e. it writes <code>track.dz[j]</code> "
+                "(<code>fmpy.simulate_fmu(..., set_input_derivatives=True)</code> passes the "
+                "slope of its input table this way). Derivatives of the other inputs, and orders "
+                "above 1, are accepted and do not enter the model (forces are held, the slope is "
+                "constant over a step).</p>"
+            ),
+            status_calls=(
+                "<code>fmi2GetBooleanStatus(fmi2Terminated)</code> and the Boolean local "
+                "<code>status.terminated</code> read true after a rejected exit-initialisation; "
+                "<code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> gives the time reached."
+            ),
+            binary="binaries/linux64/CarbodyVertical.so",
+            listed="<code>SourceFiles</code> in modelDescription.xml",
+            percent=(
+                "Every <code>%</code> in a message is doubled, since FMI 2 hosts treat messages "
+                "as printf formats."
+            ),
+            sequence=(
+                "fmi2Instantiate with the GUID of modelDescription.xml, fmi2SetupExperiment, "
+                "fmi2EnterInitializationMode, fmi2ExitInitializationMode, per step fmi2SetReal / "
+                "fmi2DoStep / fmi2GetReal, then fmi2Terminate and fmi2FreeInstance"
+            ),
         )
-        status_calls = (
-            "<code>fmi2GetBooleanStatus(fmi2Terminated)</code> and the Boolean local "
-            "<code>status.terminated</code> read true after a rejected exit-initialisation; "
-            "<code>fmi2GetRealStatus(fmi2LastSuccessfulTime)</code> gives the time reached."
-        )
-        binary = "binaries/linux64/CarbodyVertical.so"
-        listed = "<code>SourceFiles</code> in modelDescription.xml"
-        percent = (
-            "Every <code>%</code> in a message is doubled, since FMI 2 hosts treat messages "
-            "as printf formats."
-        )
-        sequence = (
-            "fmi2Instantiate with the GUID of modelDescription.xml, fmi2SetupExperiment, "
-            "fmi2EnterInitializationMode, fmi2ExitInitializationMode, per step fmi2SetReal / "
-            "fmi2DoStep / fmi2GetReal, then fmi2Terminate and fmi2FreeInstance"
-        )
-    else:
-        interp = (
+    return _VersionText(
+        v="3.0",
+        filename="CarbodyVertical_fmi3.fmu",
+        fn="fmi3",
+        interp=(
             "<p>FMI 3.0 has no input derivatives: pass the slope over the coming step in "
             "<code>track.dz[j]</code>. The independent variable <code>time</code> "
             "(value reference after the others) reads the instance's current time.</p>"
-        )
-        status_calls = (
+        ),
+        status_calls=(
             "<code>fmi3DoStep</code> never requests event handling and never returns early; "
             "it sets <code>lastSuccessfulTime</code> to the time reached (t + h, or t when the "
             "step was refused). The FMU has no event mode (<code>hasEventMode = false</code>): "
             "<code>fmi3InstantiateCoSimulation</code> with <code>eventModeUsed = true</code> "
             "returns NULL with an error message, as FMI 3.0 requires. The Boolean local "
             "<code>status.terminated</code> reads true after a rejected exit-initialisation."
-        )
-        binary = "binaries/x86_64-linux/CarbodyVertical.so"
-        listed = "<code>sources/buildDescription.xml</code>"
-        percent = "Messages are plain text (FMI 3 hosts do not format them)."
-        sequence = (
+        ),
+        binary="binaries/x86_64-linux/CarbodyVertical.so",
+        listed="<code>sources/buildDescription.xml</code>",
+        percent="Messages are plain text (FMI 3 hosts do not format them).",
+        sequence=(
             "fmi3InstantiateCoSimulation with the instantiationToken of modelDescription.xml, "
             "fmi3EnterInitializationMode, fmi3ExitInitializationMode, per step fmi3SetFloat64 "
             "/ fmi3DoStep / fmi3GetFloat64, then fmi3Terminate and fmi3FreeInstance"
-        )
+        ),
+    )
+
+
+def _intro_html(t: _VersionText, plats: str) -> str:
+    v, listed = t.v, t.listed
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>CarbodyVertical FMU (native, FMI {v})</title>
 <style>{_STYLE}</style></head><body>
@@ -99,7 +119,12 @@ may live in one process; they share nothing. The FMU sets every byte it uses: FM
 <p>The FMU carries its C sources in <code>sources/</code> ({listed}):
 a tool without a matching binary can compile them (C99, e.g. <code>fmpy compile</code>).</p>
 
-<h2>Conventions</h2>
+"""
+
+
+def _parameters_html(t: _VersionText) -> str:
+    fn, status_calls = t.fn, t.status_calls
+    return f"""<h2>Conventions</h2>
 <ul>
 {_CONVENTIONS_ITEMS}
 </ul>
@@ -115,7 +140,12 @@ its value and the rule. The instance is then terminated: every doStep returns Er
 <code>{fn}Reset</code>, which restores a clean instance. {status_calls}</p>
 {_ESTIMATE_SLOPE_HTML}
 
-<h2>Inputs</h2>
+"""
+
+
+def _inputs_outputs_html() -> str:
+    inputs = [(v.name, v.unit, v.description) for v in INPUTS]
+    return f"""<h2>Inputs</h2>
 {_table(inputs, ("name", "unit", "meaning"))}
 
 <h2>Outputs</h2>
@@ -125,7 +155,12 @@ accelerations depend on the actuator forces; bogie accelerations on the actuator
 <code>track.dz</code> (primary dampers) and <code>track.z</code> (primary springs);
 displacements and velocities on no input.</p>
 
-<h2>Step semantics</h2>
+"""
+
+
+def _step_semantics_html(t: _VersionText) -> str:
+    interp = t.interp
+    return f"""<h2>Step semantics</h2>
 <p>Over each communication step [t<sub>k</sub>, t<sub>k</sub> + h] the FMU takes the track
 under wheelset j as the ramp z<sub>j</sub>(t) = z<sub>j,k</sub> + dz<sub>j,k</sub>
 (t &minus; t<sub>k</sub>), with z<sub>j,k</sub> = <code>track.z[j]</code> and
@@ -150,7 +185,12 @@ the end of the input ramp (z<sub>k</sub> + h dz<sub>k</sub>, dz<sub>k</sub>, F<s
 If the master then sets inputs, outputs with direct feedthrough are re-evaluated with the
 inputs as set.</p>
 
-<h2>Statuses</h2>
+"""
+
+
+def _statuses_html(t: _VersionText) -> str:
+    percent = t.percent
+    return f"""<h2>Statuses</h2>
 <ul>
 <li>A non-finite input, a step size that is not finite and positive, or a step so large that
 its exact map leaves the floating-point range: doStep returns <b>Discard</b> with a log
@@ -169,7 +209,12 @@ several value references is checked in full before anything is applied.</li>
 <code>loggingOn</code>. {percent}</li>
 </ul>
 
-<h2>FMU state</h2>
+"""
+
+
+def _state_and_use_html(t: _VersionText) -> str:
+    v, filename, binary, sequence = t.v, t.filename, t.binary, t.sequence
+    return f"""<h2>FMU state</h2>
 <p>Get, set, serialise and deserialise continue bit-identically (the state is the exact bits
 of the model state, the variables and the flags). Serialised states are a versioned,
 checksummed little-endian format (portable between platforms); malformed, truncated or
@@ -188,3 +233,20 @@ The value references are those of modelDescription.xml. A complete example is
 {backends_html("native")}
 </body></html>
 """
+
+
+def render_native_index_html(fmi_version: int) -> str:
+    """The FMU's HTML documentation: variables, step semantics, statuses, platforms, use."""
+    plats = ", ".join(
+        f"<code>{p.name}</code>" + (" (universal x86_64 + arm64)" if len(p.targets) > 1 else "")
+        for p in toolchain.platforms(fmi_version)
+    )
+    t = _version_text(fmi_version)
+    return (
+        _intro_html(t, plats)
+        + _parameters_html(t)
+        + _inputs_outputs_html()
+        + _step_semantics_html(t)
+        + _statuses_html(t)
+        + _state_and_use_html(t)
+    )

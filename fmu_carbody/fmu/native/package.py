@@ -382,51 +382,47 @@ def _units_and_logs(root: Element, spec: NativeFmuSpec) -> None:
     )
 
 
-def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
-    """``modelDescription.xml`` of the FMI 2.0 or 3.0 co-simulation FMU."""
-    variables = spec.variables()
-    root = _common_root(spec, fmi_version)
+def _co_simulation(root: Element, spec: NativeFmuSpec, fmi_version: int) -> None:
+    """The ``CoSimulation`` element: capabilities, and FMI 2's ``SourceFiles``."""
+    order = str(int(spec.max_output_derivative_order))
     if fmi_version == 2:
-        cs = SubElement(
-            root,
-            "CoSimulation",
-            {
-                "modelIdentifier": spec.model_identifier,
-                "needsExecutionTool": "false",
-                "canHandleVariableCommunicationStepSize": "true",
-                "canInterpolateInputs": _fmt(spec.can_interpolate_inputs),
-                "maxOutputDerivativeOrder": str(int(spec.max_output_derivative_order)),
-                "canRunAsynchronuously": "false",
-                "canBeInstantiatedOnlyOncePerProcess": "false",
-                "canNotUseMemoryManagementFunctions": "false",
-                "canGetAndSetFMUstate": "true",
-                "canSerializeFMUstate": "true",
-                "providesDirectionalDerivative": "false",
-            },
-        )
-        files = SubElement(cs, "SourceFiles")
+        caps = {
+            "modelIdentifier": spec.model_identifier,
+            "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": _fmt(spec.can_interpolate_inputs),
+            "maxOutputDerivativeOrder": order,
+            "canRunAsynchronuously": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "false",
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "false",
+        }
+        files = SubElement(SubElement(root, "CoSimulation", caps), "SourceFiles")
         for name in spec.sources(2):
             SubElement(files, "File", {"name": name})
-    else:
-        SubElement(
-            root,
-            "CoSimulation",
-            {
-                "modelIdentifier": spec.model_identifier,
-                "needsExecutionTool": "false",
-                "canBeInstantiatedOnlyOncePerProcess": "false",
-                "canGetAndSetFMUState": "true",
-                "canSerializeFMUState": "true",
-                "providesDirectionalDerivatives": "false",
-                "providesAdjointDerivatives": "false",
-                "canHandleVariableCommunicationStepSize": "true",
-                "maxOutputDerivativeOrder": str(int(spec.max_output_derivative_order)),
-                "hasEventMode": "false",
-                "providesIntermediateUpdate": "false",
-                "canReturnEarlyAfterIntermediateUpdate": "false",
-            },
-        )
-    _units_and_logs(root, spec)
+        return
+    caps = {
+        "modelIdentifier": spec.model_identifier,
+        "needsExecutionTool": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true",
+        "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "maxOutputDerivativeOrder": order,
+        "hasEventMode": "false",
+        "providesIntermediateUpdate": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false",
+    }
+    SubElement(root, "CoSimulation", caps)
+
+
+def _model_variables(root: Element, variables: list[NativeVariable], fmi_version: int) -> None:
+    """``ModelVariables`` in value-reference order (FMI 3: the independent ``time`` first,
+    with the value reference after the others)."""
     mv = SubElement(root, "ModelVariables")
     if fmi_version == 3:
         SubElement(
@@ -456,14 +452,17 @@ def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
         if v.start is not None and v.causality in ("parameter", "input"):
             typed["start"] = _fmt(v.start)
         if fmi_version == 2:
-            sv = SubElement(mv, "ScalarVariable", attrs)
-            SubElement(sv, v.type, typed)
+            SubElement(SubElement(mv, "ScalarVariable", attrs), v.type, typed)
         else:
             tag = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}[v.type]
             SubElement(mv, tag, {**attrs, **typed})
+
+
+def _model_structure(root: Element, variables: list[NativeVariable], fmi_version: int) -> None:
+    """``ModelStructure``: the outputs with their dependencies, then the InitialUnknowns (the
+    outputs and the calculated parameters, in value-reference order)."""
     ms = SubElement(root, "ModelStructure")
     outputs = [vr for vr, v in enumerate(variables) if v.causality == "output"]
-    # InitialUnknowns: the outputs and the calculated parameters, in value-reference order.
     unknowns = [
         vr for vr, v in enumerate(variables) if v.causality in ("output", "calculatedParameter")
     ]
@@ -476,12 +475,22 @@ def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
         init = SubElement(ms, "InitialUnknowns")
         for vr in unknowns:
             SubElement(init, "Unknown", {"index": str(index[vr])})
-    else:
-        for vr in outputs:
-            dep = " ".join(str(d) for d in variables[vr].dependencies)
-            SubElement(ms, "Output", {"valueReference": str(vr), "dependencies": dep})
-        for vr in unknowns:
-            SubElement(ms, "InitialUnknown", {"valueReference": str(vr)})
+        return
+    for vr in outputs:
+        dep = " ".join(str(d) for d in variables[vr].dependencies)
+        SubElement(ms, "Output", {"valueReference": str(vr), "dependencies": dep})
+    for vr in unknowns:
+        SubElement(ms, "InitialUnknown", {"valueReference": str(vr)})
+
+
+def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
+    """``modelDescription.xml`` of the FMI 2.0 or 3.0 co-simulation FMU."""
+    variables = spec.variables()
+    root = _common_root(spec, fmi_version)
+    _co_simulation(root, spec, fmi_version)
+    _units_and_logs(root, spec)
+    _model_variables(root, variables, fmi_version)
+    _model_structure(root, variables, fmi_version)
     indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode") + "\n"
 

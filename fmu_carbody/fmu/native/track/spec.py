@@ -76,9 +76,13 @@ def _codes_text() -> str:
 
 
 def _variables(profile: bool) -> tuple[NativeVariable, ...]:
+    return (*_parameters(profile), *_outputs())
+
+
+def _parameters(profile: bool) -> list[NativeVariable]:
     # Declared ranges: those the FMU enforces, an exclusive "> 0" as min = 5e-324 (§9.1).
     d, pos = VehicleParameters(), POSITIVE_MIN
-    out = [
+    return [
         NativeVariable(
             "vehicle.speed", "Real", "parameter", "running speed V", "km/h", 200.0, minimum=pos
         ),
@@ -148,37 +152,24 @@ def _variables(profile: bool) -> tuple[NativeVariable, ...]:
             minimum=pos,
         ),
     ]
-    for j in range(1, 5):
-        out.append(
-            NativeVariable(
-                f"track.z[{j}]",
-                "Real",
-                "output",
-                f"vertical irregularity under wheelset {j} (1 leading), exact delay",
-                "m",
-            )
-        )
-    for j in range(1, 5):
-        out.append(
-            NativeVariable(
-                f"track.dz[{j}]",
-                "Real",
-                "output",
-                f"chord slope (z_{j}(t + h) - z_{j}(t))/h over the coming step h = track.step",
-                "m/s",
-            )
-        )
-    for j in range(1, 5):
-        out.append(
-            NativeVariable(
-                f"track.velocity[{j}]",
-                "Real",
-                "output",
-                f"instantaneous rate V dz/ds under wheelset {j}",
-                "m/s",
-            )
-        )
-    return tuple(out)
+
+
+def _outputs() -> list[NativeVariable]:
+    """track.z[1..4], track.dz[1..4], track.velocity[1..4], in that order."""
+    rows = (
+        ("track.z[{j}]", "vertical irregularity under wheelset {j} (1 leading), exact delay", "m"),
+        (
+            "track.dz[{j}]",
+            "chord slope (z_{j}(t + h) - z_{j}(t))/h over the coming step h = track.step",
+            "m/s",
+        ),
+        ("track.velocity[{j}]", "instantaneous rate V dz/ds under wheelset {j}", "m/s"),
+    )
+    return [
+        NativeVariable(name.format(j=j), "Real", "output", text.format(j=j), unit)
+        for name, text, unit in rows
+        for j in range(1, 5)
+    ]
 
 
 def track_variables(profile: bool = False) -> list[NativeVariable]:
