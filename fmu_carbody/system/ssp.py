@@ -733,7 +733,7 @@ def _check_fmu(data: bytes, where: str, component: str) -> None:
         ) from None
 
 
-#: Where a LinearController FMU carries its realisation (fmu/native/linear.py).
+#: Where a LinearController FMU carries its realisation (fmu/native/linear/spec.py).
 LINEAR_TABLE = f"resources/{_linear.RESOURCE}"
 
 

@@ -72,6 +72,16 @@ OPTIONAL_HOOKS = (
     "model_get_output_derivative",
     "model_state",
 )
+#: The hooks of a sampled controller (SkyhookController, LinearController): its memory, the
+#: parameter and resource checks, the held outputs and its state; no feedthrough and no
+#: derivatives, the defaults (docs/design.md §9.2).
+SAMPLED_CONTROLLER_HOOKS = (
+    "model_data_size",
+    "model_init",
+    "model_exit_initialization",
+    "model_get",
+    "model_state",
+)
 
 
 @dataclass(frozen=True)

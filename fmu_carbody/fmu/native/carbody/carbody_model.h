@@ -148,7 +148,7 @@ void cv_free_free_roots(int n, double *roots);
 /* Y_i(x), i < n, of the free-free beam of length L (beam.py, cancellation-free form). */
 void cv_mode_shapes(double x, double length, int n, double *y);
 
-/* Parse the carbody resource (bytes, size; the format of fmu/native/carbody.py's
+/* Parse the carbody resource (bytes, size; the format of fmu/native/carbody/spec.py's
  * carbody_resource) into *cb and compute the spline second derivatives: 0, or 1 with the
  * first broken rule in why. */
 int cv_parse_carbody(const unsigned char *bytes, size_t size, cv_carbody *cb, char *why,

@@ -4,22 +4,5 @@ C: ``controller_fmu.c`` (its hooks); the spec and build API in :mod:`.spec` (REA
 this folder).
 """
 
-from .spec import (
-    DEFAULT_FORCE_LIMIT,
-    DEFAULT_GAIN,
-    MODEL_IDENTIFIER,
-    SKYHOOK,
-    build_skyhook_fmu,
-    ensure_skyhook_fmu,
-    skyhook_variables,
-)
-
-__all__ = [
-    "DEFAULT_FORCE_LIMIT",
-    "DEFAULT_GAIN",
-    "MODEL_IDENTIFIER",
-    "SKYHOOK",
-    "build_skyhook_fmu",
-    "ensure_skyhook_fmu",
-    "skyhook_variables",
-]
+from .spec import *  # noqa: F403  (the public names of the spec: its __all__)
+from .spec import __all__  # noqa: F401

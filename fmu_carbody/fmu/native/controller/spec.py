@@ -131,13 +131,7 @@ SKYHOOK = NativeFmuSpec(
     default_experiment=(0.0, 60.0, 1e-3),
     shaping=(_HERE / "spec.py", _HERE.parent / "system_documentation.py"),
     model_dir=_HERE,
-    hooks=(
-        "model_data_size",
-        "model_init",
-        "model_exit_initialization",
-        "model_get",
-        "model_state",
-    ),
+    hooks=package.SAMPLED_CONTROLLER_HOOKS,
     can_interpolate_inputs=False,
 )
 

@@ -4,22 +4,5 @@ C: ``linear_fmu.c`` (its hooks); the spec, the resource format and the build API
 :mod:`.spec` (README.md of this folder).
 """
 
-from .spec import (
-    CTRL_JSON,
-    MODEL_IDENTIFIER,
-    RESOURCE,
-    LinearTable,
-    controller_resource,
-    linear_spec,
-    read_controller_resource,
-)
-
-__all__ = [
-    "CTRL_JSON",
-    "MODEL_IDENTIFIER",
-    "RESOURCE",
-    "LinearTable",
-    "controller_resource",
-    "linear_spec",
-    "read_controller_resource",
-]
+from .spec import *  # noqa: F403  (the public names of the spec: its __all__)
+from .spec import __all__  # noqa: F401

@@ -4,30 +4,5 @@ C: ``track_model.[ch]`` (the core), ``track_fmu.c`` (its hooks); the spec and bu
 :mod:`.spec` (README.md of this folder).
 """
 
-from .spec import (
-    DEFAULT_PERIOD_M,
-    MEASURED_CODE,
-    MODEL_IDENTIFIER,
-    PROFILE_RESOURCE,
-    SPECTRUM_CODES,
-    TRACK,
-    build_track_fmu,
-    ensure_track_fmu,
-    profile_resource,
-    track_spec,
-    track_variables,
-)
-
-__all__ = [
-    "DEFAULT_PERIOD_M",
-    "MEASURED_CODE",
-    "MODEL_IDENTIFIER",
-    "PROFILE_RESOURCE",
-    "SPECTRUM_CODES",
-    "TRACK",
-    "build_track_fmu",
-    "ensure_track_fmu",
-    "profile_resource",
-    "track_spec",
-    "track_variables",
-]
+from .spec import *  # noqa: F403  (the public names of the spec: its __all__)
+from .spec import __all__  # noqa: F401
