@@ -231,9 +231,6 @@ LONG_FUNCTIONS_TO_SPLIT = {
     "system/ssp.py::read_ssp",
     "system/ssp.py::write_ssp",
     "system/container.py::build_container_fmu",
-    "fmu/native/package.py::model_description",
-    "fmu/native/track.py::_variables",
-    "fmu/native/documentation.py::render_native_index_html",
 }
 
 

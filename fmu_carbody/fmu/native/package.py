@@ -1,16 +1,17 @@
 """Packaging of a native FMU: variable table, modelDescription.xml, C header, archive, cache.
 
-Generic over the model: a :class:`NativeFmuSpec` names the model identifier, its C sources in
-``native/src`` and a function returning its variables; :func:`build` turns it into an FMI 2.0
+Generic over the model: a :class:`NativeFmuSpec` names the model identifier, its C sources
+(in its model folder, e.g. ``native/carbody/``, or the shared ``native/common/``) and a function
+returning its variables; :func:`build` turns it into an FMI 2.0
 or 3.0 co-simulation FMU (docs/design.md §7.6). The variable list has one source: the spec's
 ``variables()``, from which both ``modelDescription.xml`` and the C header
 ``fmu_variables.h`` (value references, types, causalities, start values) are generated at
 build time. Value references are the positions in that list; FMI 3 adds the independent
 variable ``time`` after them.
 
-Adding another native FMU means writing its model hooks in C (see ``src/fmu_base.h``) and a
-spec with its variables and documentation; toolchain, XML, sources, archive and cache are
-shared.
+Adding another native FMU means a model folder with its model hooks in C (see
+``common/fmu_base.h``) and a spec with its variables and documentation; toolchain, XML,
+sources, archive and cache are shared (docs/develop.md).
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ from .. import archive
 from . import toolchain
 
 __all__ = [
-    "SOURCE_DIR",
+    "COMMON_DIR",
+    "SOURCE_DIRS",
     "NativeFmuSpec",
     "NativeVariable",
     "build",
@@ -43,12 +45,43 @@ __all__ = [
     "fnv1a64",
 ]
 
-#: The C sources shipped in the package (and in every native FMU's ``sources/``).
-SOURCE_DIR = Path(__file__).resolve().parent / "src"
+#: The C sources every native FMU shares (shipped in the package and in every native FMU's
+#: ``sources/``, next to the model's own from its folder).
+COMMON_DIR = Path(__file__).resolve().parent / "common"
+#: Every folder of the package that holds C sources: the common one and one per model.
+SOURCE_DIRS = (
+    COMMON_DIR,
+    *(COMMON_DIR.parent / m for m in ("carbody", "track", "controller", "linear")),
+)
 #: Sources of every native FMU besides the model's own (plus fmi2.c or fmi3.c).
-COMMON_SOURCES = ("fmu_base.c",)
+COMMON_SOURCES = ("fmu_base.c", "model_defaults.c")
 COMMON_HEADERS = ("fmu_base.h", "native_fp.h", "byte_codec.h")
 GENERATED_HEADER = "fmu_variables.h"
+#: The model hooks of ``common/fmu_base.h`` a model may leave out (``model_do_step`` it may
+#: not): each has a default in ``common/model_defaults.c``; ``model_state`` stands for the
+#: four FMU-state hooks, which go together (docs/design.md §7.1).
+OPTIONAL_HOOKS = (
+    "model_data_size",
+    "model_instantiate",
+    "model_init",
+    "model_free",
+    "model_exit_initialization",
+    "model_get",
+    "model_values_changed",
+    "model_set_input_derivative",
+    "model_get_output_derivative",
+    "model_state",
+)
+#: The hooks of a sampled controller (SkyhookController, LinearController): its memory, the
+#: parameter and resource checks, the held outputs and its state; no feedthrough and no
+#: derivatives, the defaults (docs/design.md §9.2).
+SAMPLED_CONTROLLER_HOOKS = (
+    "model_data_size",
+    "model_init",
+    "model_exit_initialization",
+    "model_get",
+    "model_state",
+)
 
 
 @dataclass(frozen=True)
@@ -103,7 +136,8 @@ class NativeFmuSpec:
     model_identifier : str
         Binary name and modelIdentifier.
     model_sources, model_headers : tuple of str
-        The model's C files in :data:`SOURCE_DIR` (besides the shared ones).
+        The model's C files (besides those every FMU has), each in ``model_dir`` or else in
+        :data:`COMMON_DIR` (e.g. ``linalg.c``).
     variables : callable
         Returns the list of :class:`NativeVariable` in value-reference order.
     description : str
@@ -118,7 +152,7 @@ class NativeFmuSpec:
     shaping : tuple of Path
         Python files whose content shapes the FMU (part of the digest).
     model_dir : Path
-        Directory of the model's own C files (default :data:`SOURCE_DIR`).
+        The model's folder: its own C files (default :data:`COMMON_DIR`).
     resources : mapping
         Files of the FMU's ``resources/`` folder: relative name → bytes (part of the digest).
     defines : mapping
@@ -130,6 +164,20 @@ class NativeFmuSpec:
     max_output_derivative_order : int
         ``maxOutputDerivativeOrder`` (0: fmi2GetRealOutputDerivatives / fmi3GetOutputDerivatives
         return Error); the model hook answers orders 1.. this.
+    hooks : tuple of str
+        The :data:`OPTIONAL_HOOKS` the model's C defines; the others take their defaults
+        (``FMU_HAS_<HOOK>`` in the generated header selects them; part of the instantiation
+        token). ``model_set_input_derivative`` is required with ``can_interpolate_inputs``,
+        ``model_get_output_derivative`` with a ``max_output_derivative_order`` above 0.
+    generated : mapping
+        C headers generated at build time besides ``fmu_variables.h``: file name → a function
+        returning its text (e.g. the carbody's parameter list from the interface table);
+        staged with the sources and part of the instantiation token.
+
+    Raises
+    ------
+    ValueError
+        On an unknown hook, or a capability without its hook.
     """
 
     model_identifier: str
@@ -141,17 +189,42 @@ class NativeFmuSpec:
     units: dict[str, dict[str, float]] = field(default_factory=dict)
     default_experiment: tuple[float, float, float] = (0.0, 10.0, 1e-3)
     shaping: tuple[Path, ...] = ()
-    model_dir: Path = SOURCE_DIR
+    model_dir: Path = COMMON_DIR
     resources: Mapping[str, bytes] = field(default_factory=dict)
     can_interpolate_inputs: bool = True
     max_output_derivative_order: int = 0
     defines: Mapping[str, int | str] = field(default_factory=dict)
+    hooks: tuple[str, ...] = ()
+    generated: Mapping[str, Callable[[], str]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.hooks) - set(OPTIONAL_HOOKS))
+        if unknown:
+            raise ValueError(
+                f"{self.model_identifier}: hooks {unknown}: not optional model hooks; the "
+                f"optional ones are {', '.join(OPTIONAL_HOOKS)} (model_do_step is required)"
+            )
+        needs = (
+            ("model_set_input_derivative", self.can_interpolate_inputs, "can_interpolate_inputs"),
+            (
+                "model_get_output_derivative",
+                self.max_output_derivative_order > 0,
+                f"max_output_derivative_order = {self.max_output_derivative_order}",
+            ),
+        )
+        for hook, wanted, why in needs:
+            if wanted and hook not in self.hooks:
+                raise ValueError(
+                    f"{self.model_identifier}: {why} needs the hook {hook}, whose default "
+                    "answers Error; define it in C and list it in hooks"
+                )
 
     def path(self, name: str) -> Path:
-        """Where the C file ``name`` of this FMU lives."""
-        if name in (*self.model_sources, *self.model_headers):
-            return Path(self.model_dir) / name
-        return SOURCE_DIR / name
+        """Where the C file ``name`` of this FMU lives: the model's folder, else the common one."""
+        own = Path(self.model_dir) / name
+        if name in (*self.model_sources, *self.model_headers) and own.is_file():
+            return own
+        return COMMON_DIR / name
 
     def filename(self, fmi_version: int) -> str:
         """FMU file name: ``<id>.fmu`` (FMI 2) or ``<id>_fmi3.fmu``, so both fit one folder."""
@@ -170,7 +243,7 @@ class NativeFmuSpec:
 
 # ------------------------------------------------------------------ identity
 def fnv1a64(data: bytes) -> int:
-    """FNV-1a 64 of ``data``: the checksum of the resource files (``src/byte_codec.h``)."""
+    """FNV-1a 64 of ``data``: the checksum of the resource files (``common/byte_codec.h``)."""
     h = 14695981039346656037
     for byte in data:
         h = ((h ^ byte) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
@@ -210,6 +283,9 @@ def guid(spec: NativeFmuSpec) -> str:
     h.update(_variables_text(spec).encode())
     for name in sorted(spec.defines):
         h.update(f"\0define {name} {spec.defines[name]}".encode())
+    h.update(f"\0hooks {sorted(spec.hooks)}".encode())
+    for name, text in generated_headers(spec).items():
+        h.update(f"\0generated {len(name)}:{name}".encode() + text.encode())
     for name in sorted(spec.resources):
         data = bytes(spec.resources[name])
         h.update(f"\0resource {len(name)}:{name}{len(data)}:".encode() + data)
@@ -234,6 +310,13 @@ def digest(
 
 
 # ------------------------------------------------------------------ generated files
+def generated_headers(spec: NativeFmuSpec) -> dict[str, str]:
+    """Every header a build of ``spec`` generates: ``fmu_variables.h`` is :func:`variables_header`
+    and depends on the token, so it is not here; these are the spec's ``generated`` ones, by
+    name."""
+    return {name: spec.generated[name]() for name in sorted(spec.generated)}
+
+
 def variables_header(spec: NativeFmuSpec) -> str:
     """``fmu_variables.h``: the variable table for the C side (generated, not edited)."""
     variables = spec.variables()
@@ -259,6 +342,7 @@ def variables_header(spec: NativeFmuSpec) -> str:
     ]
     lines += [f"#define {v.c_name} {vr}u /* {v.name} */" for vr, v in enumerate(variables)]
     lines += [f"#define {name} {value}" for name, value in sorted(spec.defines.items())]
+    lines += [f"#define FMU_HAS_{hook.upper()} 1" for hook in sorted(spec.hooks)]
     lines += ["", "#define FMU_VARIABLE_TABLE \\"]
     rows = [
         f'    {{"{v.name}", {types[v.type]}, {causalities[v.causality]}, {_c_double(v.start)}}}'
@@ -308,51 +392,47 @@ def _units_and_logs(root: Element, spec: NativeFmuSpec) -> None:
     )
 
 
-def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
-    """``modelDescription.xml`` of the FMI 2.0 or 3.0 co-simulation FMU."""
-    variables = spec.variables()
-    root = _common_root(spec, fmi_version)
+def _co_simulation(root: Element, spec: NativeFmuSpec, fmi_version: int) -> None:
+    """The ``CoSimulation`` element: capabilities, and FMI 2's ``SourceFiles``."""
+    order = str(int(spec.max_output_derivative_order))
     if fmi_version == 2:
-        cs = SubElement(
-            root,
-            "CoSimulation",
-            {
-                "modelIdentifier": spec.model_identifier,
-                "needsExecutionTool": "false",
-                "canHandleVariableCommunicationStepSize": "true",
-                "canInterpolateInputs": _fmt(spec.can_interpolate_inputs),
-                "maxOutputDerivativeOrder": str(int(spec.max_output_derivative_order)),
-                "canRunAsynchronuously": "false",
-                "canBeInstantiatedOnlyOncePerProcess": "false",
-                "canNotUseMemoryManagementFunctions": "false",
-                "canGetAndSetFMUstate": "true",
-                "canSerializeFMUstate": "true",
-                "providesDirectionalDerivative": "false",
-            },
-        )
-        files = SubElement(cs, "SourceFiles")
+        caps = {
+            "modelIdentifier": spec.model_identifier,
+            "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": _fmt(spec.can_interpolate_inputs),
+            "maxOutputDerivativeOrder": order,
+            "canRunAsynchronuously": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "false",
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "false",
+        }
+        files = SubElement(SubElement(root, "CoSimulation", caps), "SourceFiles")
         for name in spec.sources(2):
             SubElement(files, "File", {"name": name})
-    else:
-        SubElement(
-            root,
-            "CoSimulation",
-            {
-                "modelIdentifier": spec.model_identifier,
-                "needsExecutionTool": "false",
-                "canBeInstantiatedOnlyOncePerProcess": "false",
-                "canGetAndSetFMUState": "true",
-                "canSerializeFMUState": "true",
-                "providesDirectionalDerivatives": "false",
-                "providesAdjointDerivatives": "false",
-                "canHandleVariableCommunicationStepSize": "true",
-                "maxOutputDerivativeOrder": str(int(spec.max_output_derivative_order)),
-                "hasEventMode": "false",
-                "providesIntermediateUpdate": "false",
-                "canReturnEarlyAfterIntermediateUpdate": "false",
-            },
-        )
-    _units_and_logs(root, spec)
+        return
+    caps = {
+        "modelIdentifier": spec.model_identifier,
+        "needsExecutionTool": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true",
+        "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "maxOutputDerivativeOrder": order,
+        "hasEventMode": "false",
+        "providesIntermediateUpdate": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false",
+    }
+    SubElement(root, "CoSimulation", caps)
+
+
+def _model_variables(root: Element, variables: list[NativeVariable], fmi_version: int) -> None:
+    """``ModelVariables`` in value-reference order (FMI 3: the independent ``time`` first,
+    with the value reference after the others)."""
     mv = SubElement(root, "ModelVariables")
     if fmi_version == 3:
         SubElement(
@@ -382,14 +462,17 @@ def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
         if v.start is not None and v.causality in ("parameter", "input"):
             typed["start"] = _fmt(v.start)
         if fmi_version == 2:
-            sv = SubElement(mv, "ScalarVariable", attrs)
-            SubElement(sv, v.type, typed)
+            SubElement(SubElement(mv, "ScalarVariable", attrs), v.type, typed)
         else:
             tag = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}[v.type]
             SubElement(mv, tag, {**attrs, **typed})
+
+
+def _model_structure(root: Element, variables: list[NativeVariable], fmi_version: int) -> None:
+    """``ModelStructure``: the outputs with their dependencies, then the InitialUnknowns (the
+    outputs and the calculated parameters, in value-reference order)."""
     ms = SubElement(root, "ModelStructure")
     outputs = [vr for vr, v in enumerate(variables) if v.causality == "output"]
-    # InitialUnknowns: the outputs and the calculated parameters, in value-reference order.
     unknowns = [
         vr for vr, v in enumerate(variables) if v.causality in ("output", "calculatedParameter")
     ]
@@ -402,12 +485,22 @@ def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
         init = SubElement(ms, "InitialUnknowns")
         for vr in unknowns:
             SubElement(init, "Unknown", {"index": str(index[vr])})
-    else:
-        for vr in outputs:
-            dep = " ".join(str(d) for d in variables[vr].dependencies)
-            SubElement(ms, "Output", {"valueReference": str(vr), "dependencies": dep})
-        for vr in unknowns:
-            SubElement(ms, "InitialUnknown", {"valueReference": str(vr)})
+        return
+    for vr in outputs:
+        dep = " ".join(str(d) for d in variables[vr].dependencies)
+        SubElement(ms, "Output", {"valueReference": str(vr), "dependencies": dep})
+    for vr in unknowns:
+        SubElement(ms, "InitialUnknown", {"valueReference": str(vr)})
+
+
+def model_description(spec: NativeFmuSpec, fmi_version: int) -> str:
+    """``modelDescription.xml`` of the FMI 2.0 or 3.0 co-simulation FMU."""
+    variables = spec.variables()
+    root = _common_root(spec, fmi_version)
+    _co_simulation(root, spec, fmi_version)
+    _units_and_logs(root, spec)
+    _model_variables(root, variables, fmi_version)
+    _model_structure(root, variables, fmi_version)
     indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode") + "\n"
 
@@ -429,6 +522,8 @@ def stage_sources(spec: NativeFmuSpec, fmi_version: int, dest: Path) -> list[Pat
     for name in (*spec.sources(fmi_version), *spec.headers()):
         (dest / name).write_bytes(spec.path(name).read_bytes())
     (dest / GENERATED_HEADER).write_text(variables_header(spec), encoding="utf-8")
+    for name, text in generated_headers(spec).items():
+        (dest / name).write_text(text, encoding="utf-8")
     return [dest / name for name in spec.sources(fmi_version)]
 
 

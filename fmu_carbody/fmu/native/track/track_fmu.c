@@ -47,18 +47,16 @@ typedef struct {
 } track_data;
 
 size_t model_data_size(void) { return sizeof(track_data); }
-size_t model_snapshot_size(void) { return 4; }
+/* The model blob of the FMU state (docs/design.md §7.5): the built flag (u32) alone. */
+#define BLOB_BUILT 0
+#define BLOB_BYTES 4
+size_t model_snapshot_size(void) { return BLOB_BYTES; }
 
 static track_data *data(fmu_instance *inst) { return (track_data *)inst->model; }
 
 static tr_memory memory(fmu_instance *inst) {
     tr_memory m = {inst->host.alloc, inst->host.release, inst->host.ctx};
     return m;
-}
-
-int model_instantiate(fmu_instance *inst, char *why, size_t why_size) {
-    (void)inst, (void)why, (void)why_size; /* nothing kept for the instance's life */
-    return 0;
 }
 
 void model_init(fmu_instance *inst) {
@@ -312,11 +310,6 @@ void model_values_changed(fmu_instance *inst, int inputs, int parameters) {
     if (parameters) data(inst)->cached = 0;
 }
 
-fmu_status model_set_input_derivative(fmu_instance *inst, unsigned vr, int order, double value) {
-    (void)inst, (void)vr, (void)order, (void)value; /* no inputs: fmu_base refuses first */
-    return FMU_OK;
-}
-
 /* Order 1: the time derivative at the communication point t, as the standard defines it, of
  * the function of t each output is: of track.z[j] V dz/ds(s_j) (= track.velocity[j], the
  * derivative of the realisation's spline); of the chord track.dz[j] (V dz/ds(s_j(t + h)) -
@@ -335,17 +328,23 @@ fmu_status model_get_output_derivative(fmu_instance *inst, unsigned vr, int orde
 /* ------------------------------------------------------------------ FMU state blob */
 
 void model_save(const fmu_instance *inst, unsigned char *blob) {
-    fmu_put_u32(blob, ((const track_data *)inst->model)->built);
+    fmu_put_u32(blob + BLOB_BUILT, ((const track_data *)inst->model)->built);
+}
+
+/* The parameter rules on a restored state's values (fmu_check_built_state). */
+static int restored_params(const fmu_instance *inst, const double *v, char *why, size_t size) {
+    (void)inst;
+    return check_params(v, why, size);
 }
 
 int model_check(const fmu_instance *inst, const unsigned char *blob, const double *values,
                 const unsigned char *user_set, int phase, char *why, size_t why_size) {
-    (void)inst, (void)user_set;
-    return fmu_check_built_state(blob, values, phase, check_params, why, why_size);
+    (void)user_set;
+    return fmu_check_built_state(inst, blob, values, phase, restored_params, why, why_size);
 }
 
 void model_load(fmu_instance *inst, const unsigned char *blob) {
     track_data *d = data(inst);
-    d->built = fmu_get_u32(blob);
+    d->built = fmu_get_u32(blob + BLOB_BUILT);
     d->cached = 0; /* the track itself follows the restored parameters on demand */
 }

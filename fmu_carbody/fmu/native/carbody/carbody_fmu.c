@@ -19,7 +19,6 @@
 
 /* The generated variable table must have the layout this file relies on. */
 #define CV_STATIC_ASSERT(name, cond) typedef char cv_assert_##name[(cond) ? 1 : -1]
-CV_STATIC_ASSERT(scalars, VR_PRIMARY_DAMPING - VR_CARBODY_MASS == CV_P_PRIMARY_DAMPING);
 CV_STATIC_ASSERT(frequencies, VR_FLEX_FREQUENCY_4 - VR_FLEX_FREQUENCY_1 == 3);
 CV_STATIC_ASSERT(ratios, VR_FLEX_DAMPING_RATIO_4 - VR_FLEX_DAMPING_RATIO_1 == 3);
 CV_STATIC_ASSERT(sensors, VR_SENSOR_X_3 - VR_SENSOR_X_1 == 2 &&
@@ -55,10 +54,20 @@ typedef struct {
     cv_carbody carbody;
 } carbody_data;
 
-#define BLOB_FLAGS 5
-#define BLOB_BYTES                                                                         \
-    (4 * BLOB_FLAGS + 8 * (CV_MAX_STATES + CV_N_INPUTS + CV_N_TRACK + CV_HISTORY +         \
-                           CV_HISTORY * CV_N_TRACK + CV_N_TRACK))
+/* The model blob of the FMU state (docs/design.md §7.5), little-endian: byte offsets of the
+ * five u32 flags, then the f64 arrays. */
+#define BLOB_BUILT 0
+#define BLOB_HAVE_LAST_Z 4
+#define BLOB_SLOPE_SEEN 8
+#define BLOB_WARNED_SLOPE 12
+#define BLOB_N_HISTORY 16
+#define BLOB_X 20                                          /* x[CV_MAX_STATES] */
+#define BLOB_U_EFF (BLOB_X + 8 * CV_MAX_STATES)            /* u_eff[CV_N_INPUTS] */
+#define BLOB_LAST_Z (BLOB_U_EFF + 8 * CV_N_INPUTS)         /* last_z[CV_N_TRACK] */
+#define BLOB_HIST_T (BLOB_LAST_Z + 8 * CV_N_TRACK)         /* hist_t[CV_HISTORY] */
+#define BLOB_HIST_Z (BLOB_HIST_T + 8 * CV_HISTORY)         /* hist_z[CV_HISTORY][CV_N_TRACK] */
+#define BLOB_SLOPE (BLOB_HIST_Z + 8 * CV_HISTORY * CV_N_TRACK) /* slope[CV_N_TRACK] */
+#define BLOB_BYTES (BLOB_SLOPE + 8 * CV_N_TRACK)
 
 size_t model_data_size(void) { return sizeof(carbody_data); }
 size_t model_snapshot_size(void) { return BLOB_BYTES; }
@@ -105,22 +114,14 @@ static int carbody_value(const cv_carbody *cb, unsigned vr, double *value) {
 
 static void params_from_values(const double *v, const cv_carbody *cb, cv_params *p) {
     memset(p, 0, sizeof *p);
-    p->bogie_mass = v[VR_BOGIE_MASS];
-    p->bogie_pitch_inertia = v[VR_BOGIE_PITCH_INERTIA];
-    p->half_wheelbase = v[VR_BOGIE_HALF_WHEELBASE];
-    p->secondary_stiffness = v[VR_SECONDARY_STIFFNESS];
-    p->secondary_damping = v[VR_SECONDARY_DAMPING];
-    p->primary_stiffness = v[VR_PRIMARY_STIFFNESS];
-    p->primary_damping = v[VR_PRIMARY_DAMPING];
+#define CV_COPY(id, field, vr, rule) p->field = v[vr];
+    CV_SCALAR_PARAMETERS(CV_COPY)
+#undef CV_COPY
     for (int i = 0; i < CV_N_SENSORS; i++) p->sensor_fraction[i] = v[VR_SENSOR_FRACTION_1 + i];
-    if (cb) { /* the description's rigid body and modes (VehicleParameters.with_carbody) */
+    if (cb) { /* the description's rigid body and modes replace the parameters' (with_carbody) */
         cv_use_carbody(p, cb);
         return;
     }
-    p->carbody_mass = v[VR_CARBODY_MASS];
-    p->carbody_pitch_inertia = v[VR_CARBODY_PITCH_INERTIA];
-    p->carbody_length = v[VR_CARBODY_LENGTH];
-    p->bogie_half_spacing = v[VR_BOGIE_HALF_SPACING];
     double n = v[VR_FLEX_N_MODES]; /* an integer (fmi*SetInt*, checked state) */
     p->n_modes = n >= -1.0 && n <= CV_BEAM_MAX_MODES + 1 ? (int)n : -1;
     for (int i = 0; i < CV_BEAM_MAX_MODES; i++) {
@@ -135,22 +136,21 @@ static unsigned issue_vr(const cv_issue *issue) {
         case CV_P_FREQUENCY: return VR_FLEX_FREQUENCY_1 + (unsigned)issue->index;
         case CV_P_DAMPING_RATIO: return VR_FLEX_DAMPING_RATIO_1 + (unsigned)issue->index;
         case CV_P_SENSOR_FRACTION: return VR_SENSOR_FRACTION_1 + (unsigned)issue->index;
-        default: return VR_CARBODY_MASS + (unsigned)issue->id;
+#define CV_ISSUE_VR(id, field, vr, rule) \
+    case CV_P_##id: return vr;
+        CV_SCALAR_PARAMETERS(CV_ISSUE_VR)
+#undef CV_ISSUE_VR
     }
+    return VR_CARBODY_MASS; /* not reached: every id is a case */
 }
 
+/* Bit-for-bit equal parameters (memcmp: -0.0 differs from 0.0, as the step cache needs). */
 static int same_params(const cv_params *a, const cv_params *b) {
-    const double *da[] = {&a->carbody_mass,        &a->carbody_pitch_inertia, &a->carbody_length,
-                          &a->bogie_mass,          &a->bogie_pitch_inertia,   &a->bogie_half_spacing,
-                          &a->half_wheelbase,      &a->secondary_stiffness,   &a->secondary_damping,
-                          &a->primary_stiffness,   &a->primary_damping};
-    const double *db[] = {&b->carbody_mass,        &b->carbody_pitch_inertia, &b->carbody_length,
-                          &b->bogie_mass,          &b->bogie_pitch_inertia,   &b->bogie_half_spacing,
-                          &b->half_wheelbase,      &b->secondary_stiffness,   &b->secondary_damping,
-                          &b->primary_stiffness,   &b->primary_damping};
     if (a->n_modes != b->n_modes || a->carbody != b->carbody) return 0;
-    for (size_t i = 0; i < sizeof da / sizeof da[0]; i++)
-        if (memcmp(da[i], db[i], sizeof(double)) != 0) return 0;
+#define CV_SAME(id, field, vr, rule) \
+    if (memcmp(&a->field, &b->field, sizeof(double)) != 0) return 0;
+    CV_SCALAR_PARAMETERS(CV_SAME)
+#undef CV_SAME
     return memcmp(a->frequency, b->frequency, sizeof a->frequency) == 0 &&
            memcmp(a->damping_ratio, b->damping_ratio, sizeof a->damping_ratio) == 0 &&
            memcmp(a->sensor_fraction, b->sensor_fraction, sizeof a->sensor_fraction) == 0;
@@ -242,14 +242,8 @@ void model_init(fmu_instance *inst) {
     memset(d->x_init, 0, sizeof d->x_init);
 }
 
-void model_free(fmu_instance *inst) { (void)inst; /* everything lives in carbody_data */ }
-
-fmu_status model_get_output_derivative(fmu_instance *inst, unsigned vr, int order,
-                                       double *value) {
-    /* maxOutputDerivativeOrder = 0: fmu_base refuses every call before reaching here. */
-    (void)vr, (void)order, (void)value;
-    return fmu_error(inst, "output derivatives are not provided");
-}
+/* model_free and model_get_output_derivative: the defaults (model_defaults.c); everything
+ * lives in carbody_data and maxOutputDerivativeOrder = 0. */
 
 static const double *inputs(const fmu_instance *inst) { return inst->values + VR_TRACK_Z_1; }
 
@@ -495,97 +489,100 @@ fmu_status model_set_input_derivative(fmu_instance *inst, unsigned vr, int order
 
 /* ------------------------------------------------------------------ FMU state blob */
 
+static void put_f64s(unsigned char *p, const double *v, int n) {
+    for (int i = 0; i < n; i++) fmu_put_f64(p + 8 * i, v[i]);
+}
+static void get_f64s(const unsigned char *p, double *v, int n) {
+    for (int i = 0; i < n; i++) v[i] = fmu_get_f64(p + 8 * i);
+}
+/* 1 if every one of the n f64 at p is finite. */
+static int finite_f64s(const unsigned char *p, int n) {
+    for (int i = 0; i < n; i++)
+        if (!isfinite(fmu_get_f64(p + 8 * i))) return 0;
+    return 1;
+}
+
 void model_save(const fmu_instance *inst, unsigned char *b) {
     const carbody_data *d = (const carbody_data *)inst->model;
-    fmu_put_u32(b, d->built);
-    fmu_put_u32(b + 4, d->have_last_z);
-    fmu_put_u32(b + 8, d->slope_seen);
-    fmu_put_u32(b + 12, d->warned_slope);
-    fmu_put_u32(b + 16, d->n_history);
-    unsigned char *p = b + 4 * BLOB_FLAGS;
-    for (int i = 0; i < CV_MAX_STATES; i++, p += 8) fmu_put_f64(p, d->x[i]);
-    for (int i = 0; i < CV_N_INPUTS; i++, p += 8) fmu_put_f64(p, d->u_eff[i]);
-    for (int i = 0; i < CV_N_TRACK; i++, p += 8) fmu_put_f64(p, d->last_z[i]);
-    for (int i = 0; i < CV_HISTORY; i++, p += 8) fmu_put_f64(p, d->hist_t[i]);
+    fmu_put_u32(b + BLOB_BUILT, d->built);
+    fmu_put_u32(b + BLOB_HAVE_LAST_Z, d->have_last_z);
+    fmu_put_u32(b + BLOB_SLOPE_SEEN, d->slope_seen);
+    fmu_put_u32(b + BLOB_WARNED_SLOPE, d->warned_slope);
+    fmu_put_u32(b + BLOB_N_HISTORY, d->n_history);
+    put_f64s(b + BLOB_X, d->x, CV_MAX_STATES);
+    put_f64s(b + BLOB_U_EFF, d->u_eff, CV_N_INPUTS);
+    put_f64s(b + BLOB_LAST_Z, d->last_z, CV_N_TRACK);
+    put_f64s(b + BLOB_HIST_T, d->hist_t, CV_HISTORY);
     for (int i = 0; i < CV_HISTORY; i++)
-        for (int j = 0; j < CV_N_TRACK; j++, p += 8) fmu_put_f64(p, d->hist_z[i][j]);
-    for (int j = 0; j < CV_N_TRACK; j++, p += 8) fmu_put_f64(p, d->slope[j]);
+        put_f64s(b + BLOB_HIST_Z + 8 * CV_N_TRACK * i, d->hist_z[i], CV_N_TRACK);
+    put_f64s(b + BLOB_SLOPE, d->slope, CV_N_TRACK);
+}
+
+/* The parameter rules on a restored state's values (fmu_check_built_state): "NAME (RULE)". */
+static int restored_params(const fmu_instance *inst, const double *values, char *rule,
+                           size_t size) {
+    cv_params params;
+    cv_issue issue;
+    params_from_values(values, carbody_of(inst), &params);
+    if (!cv_check_params(&params, &issue)) return 0;
+    snprintf(rule, size, "%s (%s)", fmu_variables[issue_vr(&issue)].name, issue.rule);
+    return 1;
 }
 
 int model_check(const fmu_instance *inst, const unsigned char *b, const double *values,
                 const unsigned char *user_set, int phase, char *why, size_t why_size) {
-    (void)inst, (void)user_set;
-    for (int k = 0; k < 4; k++) {
-        if (fmu_get_u32(b + 4 * k) > 1) {
+    (void)user_set;
+    /* The built flag against the phase, and the parameters of a built state: shared. */
+    if (fmu_check_built_state(inst, b, values, phase, restored_params, why, why_size)) return 1;
+    static const int flags[] = {BLOB_HAVE_LAST_Z, BLOB_SLOPE_SEEN, BLOB_WARNED_SLOPE};
+    for (size_t k = 0; k < sizeof flags / sizeof flags[0]; k++) {
+        if (fmu_get_u32(b + flags[k]) > 1) {
             snprintf(why, why_size, "inconsistent model flags");
             return 1;
         }
     }
-    uint32_t built = fmu_get_u32(b);
-    if (built != (phase == FMU_STEP || phase == FMU_TERMINATED)) {
-        snprintf(why, why_size, "model flag inconsistent with the phase");
-        return 1;
-    }
-    uint32_t n_history = fmu_get_u32(b + 16);
+    uint32_t n_history = fmu_get_u32(b + BLOB_N_HISTORY);
     if (n_history > CV_HISTORY) {
         snprintf(why, why_size, "slope-estimate history of %u samples (at most %d)",
                  (unsigned)n_history, CV_HISTORY);
         return 1;
     }
-    const unsigned char *p = b + 4 * BLOB_FLAGS;
-    for (int i = 0; i < CV_MAX_STATES; i++, p += 8) {
-        if (!isfinite(fmu_get_f64(p))) {
-            snprintf(why, why_size, "non-finite model state");
-            return 1;
-        }
+    if (!finite_f64s(b + BLOB_X, CV_MAX_STATES)) {
+        snprintf(why, why_size, "non-finite model state");
+        return 1;
     }
-    p += 8 * CV_N_INPUTS;
-    for (int i = 0; i < CV_N_TRACK; i++, p += 8) {
-        if (!isfinite(fmu_get_f64(p))) {
-            snprintf(why, why_size, "non-finite track history");
-            return 1;
-        }
+    if (!finite_f64s(b + BLOB_LAST_Z, CV_N_TRACK)) {
+        snprintf(why, why_size, "non-finite track history");
+        return 1;
     }
-    /* Slope-estimate history: finite, times increasing; the slope finite. */
-    const unsigned char *times = p;
-    for (int i = 0; i < CV_HISTORY + CV_HISTORY * CV_N_TRACK + CV_N_TRACK; i++, p += 8) {
-        if (!isfinite(fmu_get_f64(p))) {
-            snprintf(why, why_size, "non-finite slope-estimate history or slope");
-            return 1;
-        }
+    /* Slope-estimate history (hist_t, hist_z, then slope: contiguous): finite, times
+     * increasing; the slope finite. */
+    if (!finite_f64s(b + BLOB_HIST_T, (BLOB_BYTES - BLOB_HIST_T) / 8)) {
+        snprintf(why, why_size, "non-finite slope-estimate history or slope");
+        return 1;
     }
+    const unsigned char *times = b + BLOB_HIST_T;
     if (n_history == CV_HISTORY && !(fmu_get_f64(times) < fmu_get_f64(times + 8))) {
         snprintf(why, why_size, "slope-estimate history with times out of order");
         return 1;
-    }
-    if (built) {
-        cv_params params;
-        cv_issue issue;
-        params_from_values(values, carbody_of(inst), &params);
-        if (cv_check_params(&params, &issue)) {
-            snprintf(why, why_size, "an initialised state with an invalid parameter %s (%s)",
-                     fmu_variables[issue_vr(&issue)].name, issue.rule);
-            return 1;
-        }
     }
     return 0;
 }
 
 void model_load(fmu_instance *inst, const unsigned char *b) {
     carbody_data *d = data(inst);
-    d->built = fmu_get_u32(b);
-    d->have_last_z = fmu_get_u32(b + 4);
-    d->slope_seen = fmu_get_u32(b + 8);
-    d->warned_slope = fmu_get_u32(b + 12);
-    d->n_history = fmu_get_u32(b + 16);
-    const unsigned char *p = b + 4 * BLOB_FLAGS;
-    for (int i = 0; i < CV_MAX_STATES; i++, p += 8) d->x[i] = fmu_get_f64(p);
-    for (int i = 0; i < CV_N_INPUTS; i++, p += 8) d->u_eff[i] = fmu_get_f64(p);
-    for (int i = 0; i < CV_N_TRACK; i++, p += 8) d->last_z[i] = fmu_get_f64(p);
-    for (int i = 0; i < CV_HISTORY; i++, p += 8) d->hist_t[i] = fmu_get_f64(p);
+    d->built = fmu_get_u32(b + BLOB_BUILT);
+    d->have_last_z = fmu_get_u32(b + BLOB_HAVE_LAST_Z);
+    d->slope_seen = fmu_get_u32(b + BLOB_SLOPE_SEEN);
+    d->warned_slope = fmu_get_u32(b + BLOB_WARNED_SLOPE);
+    d->n_history = fmu_get_u32(b + BLOB_N_HISTORY);
+    get_f64s(b + BLOB_X, d->x, CV_MAX_STATES);
+    get_f64s(b + BLOB_U_EFF, d->u_eff, CV_N_INPUTS);
+    get_f64s(b + BLOB_LAST_Z, d->last_z, CV_N_TRACK);
+    get_f64s(b + BLOB_HIST_T, d->hist_t, CV_HISTORY);
     for (int i = 0; i < CV_HISTORY; i++)
-        for (int j = 0; j < CV_N_TRACK; j++, p += 8) d->hist_z[i][j] = fmu_get_f64(p);
-    for (int j = 0; j < CV_N_TRACK; j++, p += 8) d->slope[j] = fmu_get_f64(p);
+        get_f64s(b + BLOB_HIST_Z + 8 * CV_N_TRACK * i, d->hist_z[i], CV_N_TRACK);
+    get_f64s(b + BLOB_SLOPE, d->slope, CV_N_TRACK);
     d->init_valid = 0;
     if (d->built) {
         cv_params params;

@@ -1,7 +1,7 @@
 """The native TrackIrregularity FMU: track input of the four wheelsets as an FMU
 (docs/design.md §9.1).
 
-The C side (``src/track_model.c``, ``src/track_fmu.c``) computes the realisation of
+The C side (``track_model.c``, ``track_fmu.c`` of this folder) computes the realisation of
 :func:`fmu_carbody.track.synthesise_profile` for a spectrum, seed and period, the same bits the
 Python host uses, and samples it at the wheelsets as :func:`fmu_carbody.track.wheelset_inputs`
 does. A *profile build* (:func:`build_track_fmu` with ``profile=``) also carries a measured
@@ -27,13 +27,15 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ...model.parameters import VehicleParameters
-from ..interface import POSITIVE_MIN
-from . import package
-from .package import NativeFmuSpec, NativeVariable
+from ....model.parameters import VehicleParameters
+from ...interface import POSITIVE_MIN
+from .. import package
+from ..package import NativeFmuSpec, NativeVariable
 
 __all__ = [
     "DEFAULT_PERIOD_M",
+    "MEASURED_CODE",
+    "MODEL_IDENTIFIER",
     "PROFILE_RESOURCE",
     "SPECTRUM_CODES",
     "TRACK",
@@ -74,9 +76,13 @@ def _codes_text() -> str:
 
 
 def _variables(profile: bool) -> tuple[NativeVariable, ...]:
+    return (*_parameters(profile), *_outputs())
+
+
+def _parameters(profile: bool) -> list[NativeVariable]:
     # Declared ranges: those the FMU enforces, an exclusive "> 0" as min = 5e-324 (§9.1).
     d, pos = VehicleParameters(), POSITIVE_MIN
-    out = [
+    return [
         NativeVariable(
             "vehicle.speed", "Real", "parameter", "running speed V", "km/h", 200.0, minimum=pos
         ),
@@ -146,37 +152,24 @@ def _variables(profile: bool) -> tuple[NativeVariable, ...]:
             minimum=pos,
         ),
     ]
-    for j in range(1, 5):
-        out.append(
-            NativeVariable(
-                f"track.z[{j}]",
-                "Real",
-                "output",
-                f"vertical irregularity under wheelset {j} (1 leading), exact delay",
-                "m",
-            )
-        )
-    for j in range(1, 5):
-        out.append(
-            NativeVariable(
-                f"track.dz[{j}]",
-                "Real",
-                "output",
-                f"chord slope (z_{j}(t + h) - z_{j}(t))/h over the coming step h = track.step",
-                "m/s",
-            )
-        )
-    for j in range(1, 5):
-        out.append(
-            NativeVariable(
-                f"track.velocity[{j}]",
-                "Real",
-                "output",
-                f"instantaneous rate V dz/ds under wheelset {j}",
-                "m/s",
-            )
-        )
-    return tuple(out)
+
+
+def _outputs() -> list[NativeVariable]:
+    """track.z[1..4], track.dz[1..4], track.velocity[1..4], in that order."""
+    rows = (
+        ("track.z[{j}]", "vertical irregularity under wheelset {j} (1 leading), exact delay", "m"),
+        (
+            "track.dz[{j}]",
+            "chord slope (z_{j}(t + h) - z_{j}(t))/h over the coming step h = track.step",
+            "m/s",
+        ),
+        ("track.velocity[{j}]", "instantaneous rate V dz/ds under wheelset {j}", "m/s"),
+    )
+    return [
+        NativeVariable(name.format(j=j), "Real", "output", text.format(j=j), unit)
+        for name, text, unit in rows
+        for j in range(1, 5)
+    ]
 
 
 def track_variables(profile: bool = False) -> list[NativeVariable]:
@@ -185,7 +178,7 @@ def track_variables(profile: bool = False) -> list[NativeVariable]:
 
 
 def _documentation(fmi_version: int, profile_label: str | None) -> str:
-    from .system_documentation import render_system_index_html
+    from ..system_documentation import render_system_index_html
 
     mode = (
         f"<p><b>This is a profile build:</b> it carries the measured profile "
@@ -252,7 +245,18 @@ def _spec(profile: bytes | None, label: str | None) -> NativeFmuSpec:
         documentation=functools.partial(_documentation, profile_label=label),
         units=_UNITS,
         default_experiment=(0.0, 60.0, 1e-3),
-        shaping=(_HERE / "track.py", _HERE / "system_documentation.py"),
+        shaping=(_HERE / "spec.py", _HERE.parent / "system_documentation.py"),
+        model_dir=_HERE,
+        hooks=(
+            "model_data_size",
+            "model_init",
+            "model_free",
+            "model_exit_initialization",
+            "model_get",
+            "model_values_changed",
+            "model_get_output_derivative",
+            "model_state",
+        ),
         resources={PROFILE_RESOURCE: profile} if has else {},
         can_interpolate_inputs=False,
         max_output_derivative_order=1,
