@@ -273,11 +273,14 @@ def test_controller_returning_one_force_is_a_clear_error(fmu):
         run_isolated(fmu_path=fmu, duration_s=1.0, controller=OneForceController())
 
 
-def test_the_fmu_must_be_an_fmi2_fmu_of_the_backend_asked_for(native_fmu2, native_fmu3):
+def test_the_fmu_must_be_of_the_backend_asked_for(native_fmu2, native_fmu3):
     with pytest.raises(ValueError, match=r"is a native FMU, not one of backend = 'python'"):
         simulate(native_fmu2, duration_s=1.0, progress=False, backend="python")
-    with pytest.raises(ValueError, match=r"an FMI 3.0 FMU; the host runs FMI 2.0"):
-        simulate(native_fmu3, duration_s=1.0, progress=False)
+    with pytest.raises(ValueError, match=r"is a native FMU, not one of backend = 'python'"):
+        simulate(native_fmu3, duration_s=1.0, progress=False, backend="python")
+    # FMI 3.0 runs (docs/design.md §7.7): the same bits as the FMI 2.0 build of the same core.
+    two, three = (simulate(f, duration_s=1.0, progress=False) for f in (native_fmu2, native_fmu3))
+    assert np.array_equal(two.outputs["carbody.acc_centre"], three.outputs["carbody.acc_centre"])
 
 
 @pytest.mark.slow

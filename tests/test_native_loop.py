@@ -18,12 +18,20 @@ import pytest
 from fmu_carbody import VehicleParameters
 from fmu_carbody.cosim.control import ControllerFmu, Skyhook
 from fmu_carbody.cosim.host import choose_loop, simulate
-from fmu_carbody.cosim.native_loop import NativeFmu, NativeLoopError, run_blocks
+from fmu_carbody.cosim.native_loop import NativeLoopError, run_blocks
 
 from . import interrupts
 from .native_support import HOST_TARGET, build_cached
 
 RUN = {"duration_s": 5.0, "step_s": 1e-3, "progress": False}
+#: Each equality and error test runs on the FMI 2.0 and the FMI 3.0 build.
+VERSIONS = pytest.mark.parametrize("version", [2, 3])
+
+
+@pytest.fixture
+def native_fmu(request, version):
+    """The native CarbodyVertical FMU of the test's FMI ``version``."""
+    return request.getfixturevalue(f"native_fmu{version}")
 
 
 def _equal(a, b) -> None:
@@ -34,15 +42,19 @@ def _equal(a, b) -> None:
     assert np.array_equal(a.forces, b.forces)
 
 
-def test_passive_native_loop_equals_the_python_loop_bit_for_bit(native_fmu2):
-    native = simulate(native_fmu2, loop="native", **RUN)
-    python = simulate(native_fmu2, loop="python", **RUN)
+@VERSIONS
+def test_passive_native_loop_equals_the_python_loop_bit_for_bit(native_fmu, version):
+    native = simulate(native_fmu, loop="native", **RUN)
+    python = simulate(native_fmu, loop="python", **RUN)
     assert (native.loop, python.loop) == ("native", "python")
     _equal(native, python)
     assert np.ptp(native.outputs["carbody.acc_centre"]) > 0.05  # a real response [m/s²]
 
 
-def test_native_loop_with_parameters_sensors_and_outputs_equals_the_python_loop(native_fmu2):
+@VERSIONS
+def test_native_loop_with_parameters_sensors_and_outputs_equals_the_python_loop(
+    native_fmu, version
+):
     params = VehicleParameters(
         carbody_mass=30e3,
         bending_frequencies=(8.0, 21.0, 40.0),
@@ -50,32 +62,39 @@ def test_native_loop_with_parameters_sensors_and_outputs_equals_the_python_loop(
     )  # 3 modes: the FMU's Integer parameter is set too
     outputs = ("carbody.acc_centre", "sensor.acc[2]", "flex.q[3]", "carbody.vel_bogie2")
     kwargs = {"params": params, "sensors": (3.0, 9.5, 20.0), "outputs": outputs, "seed": 7}
-    native = simulate(native_fmu2, loop="native", speed_kmh=160.0, **kwargs, **RUN)
-    python = simulate(native_fmu2, loop="python", speed_kmh=160.0, **kwargs, **RUN)
+    native = simulate(native_fmu, loop="native", speed_kmh=160.0, **kwargs, **RUN)
+    python = simulate(native_fmu, loop="python", speed_kmh=160.0, **kwargs, **RUN)
     _equal(native, python)
-    default = simulate(native_fmu2, loop="native", **RUN)
+    default = simulate(native_fmu, loop="native", **RUN)
     assert not np.array_equal(native.outputs["carbody.acc_centre"], default.outputs[outputs[0]])
 
 
+@VERSIONS
 def test_skyhook_fmu_in_the_native_loop_equals_the_python_skyhook_delayed_one_step(
-    native_fmu2, fmu_cache
+    native_fmu, version, fmu_cache
 ):
     law = Skyhook(gain=60e3, force_limit=2e3)  # saturates: the limit is exercised too
-    fmu = ControllerFmu.skyhook(law, cache_root=fmu_cache)
-    native = simulate(native_fmu2, controller=fmu, **RUN)
-    python = simulate(native_fmu2, controller=law, controller_delay_steps=1, **RUN)
+    fmu = ControllerFmu.skyhook(law, cache_root=fmu_cache, fmi_version=version)
+    assert fmpy.read_model_description(str(fmu.fmu_path)).fmiVersion == f"{version}.0"
+    native = simulate(native_fmu, controller=fmu, **RUN)
+    python = simulate(native_fmu, controller=law, controller_delay_steps=1, **RUN)
     assert (native.loop, python.loop) == ("native", "python")
     _equal(native, python)
     assert np.max(np.abs(native.forces)) == 2e3
-    passive = simulate(native_fmu2, **RUN)
+    passive = simulate(native_fmu, **RUN)
     a, b = native.outputs["carbody.acc_centre"], passive.outputs["carbody.acc_centre"]
     assert np.std(a[1000:]) < 0.9 * np.std(b[1000:])  # the skyhook damps the carbody
 
 
-def test_the_loop_is_chosen_by_fmu_and_controller(native_fmu2, pythonfmu_fmu, fmu_cache):
+def test_the_loop_is_chosen_by_fmu_and_controller(
+    native_fmu2, native_fmu3, pythonfmu_fmu, fmu_cache
+):
     law = Skyhook(40e3)
     fmu = ControllerFmu.skyhook(law, cache_root=fmu_cache)
     assert choose_loop(None, native_fmu2, None) == "native"
+    assert choose_loop(None, native_fmu3, None) == "native"
+    assert choose_loop(None, native_fmu3, fmu) == "native"
+    assert choose_loop(None, native_fmu3, law) == "python"
     assert choose_loop(None, native_fmu2, fmu) == "native"
     assert choose_loop(None, native_fmu2, law) == "python"
     assert choose_loop(None, pythonfmu_fmu, None) == "python"
@@ -108,41 +127,57 @@ def _replace(fmu: Path, dest: Path, entries: dict[str, bytes]) -> Path:
     return dest
 
 
+#: What a version's FMU calls the functions the bad-FMU tests meet, and where its binary is.
+CALLS = {
+    2: {"instantiate": "fmi2Instantiate", "step": "fmi2DoStep", "platform": fmpy.platform},
+    3: {
+        "instantiate": "fmi3InstantiateCoSimulation",
+        "step": "fmi3DoStep",
+        "platform": fmpy.platform_tuple,
+    },
+}
+
+
 @pytest.mark.slow
-def test_a_binary_without_the_fmi_functions_is_named(native_fmu2, fmu_cache, tmp_path):
+@VERSIONS
+def test_a_binary_without_the_fmi_functions_is_named(native_fmu, version, fmu_cache, tmp_path):
     source = tmp_path / "not_fmi.c"
     source.write_text("int not_an_fmu(void) { return 0; }\n")
     lib = build_cached(fmu_cache, "not_fmi.so", [source], HOST_TARGET, shared=True)
-    entry = "binaries/linux64/CarbodyVertical.so"
-    bad = _replace(native_fmu2, tmp_path / "Stub.fmu", {entry: lib.read_bytes()})
-    with pytest.raises(NativeLoopError, match=r"Stub\.fmu: .*exports no fmi2Instantiate"):
+    entry = f"binaries/{CALLS[version]['platform']}/CarbodyVertical.so"
+    bad = _replace(native_fmu, tmp_path / "Stub.fmu", {entry: lib.read_bytes()})
+    what = rf"Stub\.fmu: .*exports no {CALLS[version]['instantiate']}: not an FMI {version}\.0"
+    with pytest.raises(NativeLoopError, match=what):
         simulate(bad, loop="native", **RUN)
-    _equal(simulate(native_fmu2, **RUN), simulate(native_fmu2, **RUN))  # the process lives on
+    _equal(simulate(native_fmu, **RUN), simulate(native_fmu, **RUN))  # the process lives on
 
 
-def test_a_wrong_guid_is_an_instantiate_error_naming_the_fmu(native_fmu2, tmp_path):
-    with zipfile.ZipFile(native_fmu2) as zf:
+@VERSIONS
+def test_a_wrong_guid_is_an_instantiate_error_naming_the_fmu(native_fmu, version, tmp_path):
+    with zipfile.ZipFile(native_fmu) as zf:
         xml = zf.read("modelDescription.xml").decode()
-    guid = fmpy.read_model_description(str(native_fmu2)).guid
+    guid = fmpy.read_model_description(str(native_fmu)).guid
     wrong = xml.replace(guid, "{00000000-0000-0000-0000-000000000000}")
-    bad = _replace(native_fmu2, tmp_path / "Guid.fmu", {"modelDescription.xml": wrong.encode()})
-    with pytest.raises(NativeLoopError, match=r"Guid\.fmu: fmi2Instantiate failed: .*GUID"):
+    bad = _replace(native_fmu, tmp_path / "Guid.fmu", {"modelDescription.xml": wrong.encode()})
+    call = CALLS[version]["instantiate"]
+    with pytest.raises(NativeLoopError, match=rf"Guid\.fmu: {call} failed: .*(GUID|token)"):
         simulate(bad, loop="native", **RUN)
 
 
 def _open(fmu_path: Path, tmp_path: Path):
+    from fmu_carbody.cosim.host import open_native
+
     md = fmpy.read_model_description(str(fmu_path))
     unzipdir = fmpy.extract(str(fmu_path), str(tmp_path / "unzipped"))
-    binary = Path(unzipdir, "binaries", fmpy.platform, "CarbodyVertical.so")
-    resources = Path(unzipdir, "resources").as_uri()
     vrs = {v.name: v.valueReference for v in md.modelVariables}
-    return NativeFmu(binary, fmu_path.name, "car", md.guid, resources), vrs
+    return open_native(unzipdir, md, fmu_path.name, "car"), vrs
 
 
+@VERSIONS
 def test_a_discard_mid_run_stops_the_loop_at_that_step_naming_fmu_and_call(
-    native_fmu2, tmp_path, caplog
+    native_fmu, version, tmp_path, caplog
 ):
-    fmu, vrs = _open(native_fmu2, tmp_path)
+    fmu, vrs = _open(native_fmu, tmp_path)
     names = [f"track.z[{j}]" for j in range(1, 5)] + [f"track.dz[{j}]" for j in range(1, 5)]
     vr_in = [vrs[n] for n in names] + [vrs["actuator.force[1]"], vrs["actuator.force[2]"]]
     vr_out = [vrs["carbody.acc_centre"]]
@@ -161,13 +196,14 @@ def test_a_discard_mid_run_stops_the_loop_at_that_step_naming_fmu_and_call(
             run_blocks(fmu, None, U, Y, t, 1e-3, vr_in, vr_out, 10, blocks.append, 10)
     fmu.close()
     message = str(err.value)
-    assert message.startswith(f"{native_fmu2.name}: fmi2DoStep returned fmi2Discard")
+    step = CALLS[version]["step"]
+    assert message.startswith(f"{native_fmu.name}: {step} returned fmi{version}Discard"), message
     assert "at t = 0.037 s (step 37)" in message and "track.z[3]" in message
     assert blocks == [10, 10, 10]  # the blocks before the failing one, and no more
     assert np.all(Y[1:38] != -1.0) and np.all(Y[38:] == -1.0)  # stopped there
     record = [r for r in caplog.records if "refused" in r.getMessage()]
     assert record and record[0].levelno == logging.ERROR
-    assert native_fmu2.name in record[0].getMessage()
+    assert native_fmu.name in record[0].getMessage()
 
 
 # ------------------------------------------------------------------ Ctrl-C
@@ -227,34 +263,87 @@ def test_ctrl_c_during_a_native_cli_run_leaves_no_files(native_fmu2, tmp_path):
 
 
 # ------------------------------------------------------------------ sanitizers
-@pytest.mark.slow
-def test_the_loop_is_clean_under_asan_and_ubsan(native_fmu2, fmu_cache, tmp_path):
-    """loop.c with AddressSanitizer + UBSan, driven from C (tests/data/native_loop_driver.c)
-    over heap arrays of exactly n + 1 rows: a clean run, a Discard at step 37 and a binary
-    without FMI functions (libm), each with every allocation freed (leak check on)."""
+#: The fuzz cases of the native FMUs' inputs (tests/test_native_robustness.py): (input column,
+#: value). Non-finite values are refused with Discard at that step; the huge ones (0.1 Mm of
+#: track, 1e300 N) are finite inputs the FMU integrates exactly (docs/design.md §7.4).
+FAULTS = [
+    (2, "nan"),
+    (5, "inf"),
+    (9, "-inf"),
+    (0, "1e300"),
+    (8, "1e300"),
+    (6, "-1e-300"),
+]
+
+
+@pytest.fixture(scope="module")
+def loop_driver(fmu_cache):
     from fmu_carbody.cosim import native_loop
 
-    from .native_support import DATA, build_sanitized, run_sanitized
+    from .native_support import DATA, build_sanitized
 
     loop_c = Path(native_loop.__file__).with_name("loop.c")
-    exe = build_sanitized(
+    return build_sanitized(
         fmu_cache, "native_loop_driver", [loop_c, DATA / "native_loop_driver.c"], DATA
     )
-    md = fmpy.read_model_description(str(native_fmu2))
-    unzipdir = Path(fmpy.extract(str(native_fmu2), str(tmp_path / "unzipped")))
-    binary = unzipdir / "binaries" / fmpy.platform / "CarbodyVertical.so"
+
+
+def _driver_args(driver, fmu_path: Path, tmp_path: Path, n: int) -> list:
+    md = fmpy.read_model_description(str(fmu_path))
+    unzipdir = Path(fmpy.extract(str(fmu_path), str(tmp_path / "unzipped")))
+    version = int(md.fmiVersion[0])
+    binary = unzipdir / "binaries" / CALLS[version]["platform"] / "CarbodyVertical.so"
+    resources = unzipdir / "resources"
+    location = f"{resources}{os.sep}" if version == 3 else resources.as_uri()
     vrs = {v.name: v.valueReference for v in md.modelVariables}
     names = [f"track.z[{j}]" for j in range(1, 5)] + [f"track.dz[{j}]" for j in range(1, 5)]
     vr_in = ",".join(str(vrs[n]) for n in [*names, "actuator.force[1]", "actuator.force[2]"])
     vr_out = ",".join(str(vrs[n]) for n in ("carbody.acc_centre", "bogie1.acc", "carbody.z"))
-    args = [exe, binary, md.guid, (unzipdir / "resources").as_uri(), 5000]
+    return [driver, binary, version, md.guid, location, n], [vr_in, vr_out]
 
-    clean = run_sanitized([*args, -1, vr_in, vr_out])
+
+@pytest.mark.slow
+@VERSIONS
+def test_the_loop_is_clean_under_asan_and_ubsan(native_fmu, version, loop_driver, tmp_path):
+    """loop.c with AddressSanitizer + UBSan, driven from C (tests/data/native_loop_driver.c)
+    over heap arrays of exactly n + 1 rows: a clean run, a Discard at step 37 and a binary
+    without FMI functions (libm), each with every allocation freed (leak check on)."""
+    from .native_support import run_sanitized
+
+    head, vrs = _driver_args(loop_driver, native_fmu, tmp_path, 5000)
+    step = CALLS[version]["step"]
+    clean = run_sanitized([*head, -1, "0", 0, *vrs])
     assert clean.returncode == 0 and clean.stdout.startswith("ok "), clean.stdout + clean.stderr
     assert np.isfinite(float(clean.stdout.split()[1]))
-    discard = run_sanitized([*args, 37, vr_in, vr_out])
+    discard = run_sanitized([*head, 37, "nan", 2, *vrs])
     assert discard.returncode == 0, discard.stderr
-    assert discard.stdout.startswith("failed step 37 status 2 call fmi2DoStep"), discard.stdout
+    assert discard.stdout.startswith(f"failed step 37 status 2 call {step}"), discard.stdout
     assert "track.z[3]" in discard.stderr  # the FMU's message reached the log callback
-    stub = run_sanitized([exe, "libm.so.6", md.guid, "file:///", 10, -1, vr_in, vr_out])
-    assert stub.returncode == 2 and "exports no fmi2Instantiate" in stub.stdout, stub.stdout
+    stub = [loop_driver, "libm.so.6", version, "tok", "file:///", 10, -1, "0", 0, *vrs]
+    stub = run_sanitized(stub)
+    call = CALLS[version]["instantiate"]
+    assert stub.returncode == 2 and f"exports no {call}" in stub.stdout, stub.stdout
+
+
+@pytest.mark.slow
+@VERSIONS
+@pytest.mark.parametrize(("column", "value"), FAULTS)
+def test_the_loop_over_the_fuzz_inputs_is_clean_under_sanitizers(
+    native_fmu, version, loop_driver, tmp_path, column, value
+):
+    """The loop over the native FMU's fuzz inputs at step 400 of 1000 under ASan + UBSan: a
+    non-finite input stops it with Discard at that step, naming the input in the FMU's log; a
+    huge finite one runs to the end; no sanitizer report, nothing leaked."""
+    from .native_support import run_sanitized
+
+    head, vrs = _driver_args(loop_driver, native_fmu, tmp_path, 1000)
+    run = run_sanitized([*head, 400, value, column, *vrs])
+    assert run.returncode == 0, run.stdout + run.stderr[-3000:]
+    if np.isfinite(float(value)):
+        assert run.stdout.startswith("ok "), run.stdout + run.stderr[-2000:]
+    else:
+        step = CALLS[version]["step"]
+        assert run.stdout.startswith(f"failed step 400 status 2 call {step}"), run.stdout
+        names = ["track.z[{}]", "track.dz[{}]", "actuator.force[{}]"]
+        name = names[min(column // 4, 2)].format(column % 4 + 1 if column < 8 else column - 7)
+        assert f"{name} = {value}" in run.stderr, run.stderr[-2000:]

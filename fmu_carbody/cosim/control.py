@@ -65,7 +65,8 @@ class PassiveController:
 
 @dataclass(frozen=True)
 class ControllerFmu:
-    """A native controller FMU (FMI 2.0) coupled to the vehicle FMU in the host's native loop.
+    """A native controller FMU (FMI 2.0 or 3.0) coupled to the vehicle FMU in the host's native
+    loop.
 
     A fixed-step Jacobi master (docs/design.md §7.7, §9.4): per step the controller's outputs
     at t_k are the actuator forces held over [t_k, t_{k+1}], its inputs are set to the vehicle
@@ -75,32 +76,35 @@ class ControllerFmu:
     Parameters
     ----------
     fmu_path : str or Path
-        The controller FMU (native, FMI 2.0 co-simulation).
+        The controller FMU (native, FMI 2.0 or 3.0 co-simulation).
     parameters : mapping of str to float
         Real parameter values set before initialisation, by name.
-    inputs : tuple of 2 str
-        Controller inputs, set from the vehicle outputs of the same names.
+    inputs : tuple of str
+        Controller inputs (1 to 32), set from the vehicle outputs of the same names.
     outputs : tuple of 2 str
         Controller outputs that give the forces F_1, F_2 [N].
     """
 
     fmu_path: str | os.PathLike
     parameters: Mapping[str, float] = field(default_factory=dict)
-    inputs: tuple[str, str] = ("carbody.vel_bogie1", "carbody.vel_bogie2")
+    inputs: tuple[str, ...] = ("carbody.vel_bogie1", "carbody.vel_bogie2")
     outputs: tuple[str, str] = ("actuator.force[1]", "actuator.force[2]")
 
     @property
-    def required_outputs(self) -> tuple[str, str]:
+    def required_outputs(self) -> tuple[str, ...]:
         """The vehicle outputs the controller reads (recorded too)."""
         return self.inputs
 
     @classmethod
-    def skyhook(cls, law: Skyhook, cache_root: str | os.PathLike | None = None) -> ControllerFmu:
-        """The native SkyhookController FMU (built once and cached) with the parameters of
-        ``law``: the same bits as ``law`` delayed one step (docs/design.md §9.2)."""
+    def skyhook(
+        cls, law: Skyhook, cache_root: str | os.PathLike | None = None, fmi_version: int = 2
+    ) -> ControllerFmu:
+        """The native SkyhookController FMU of ``fmi_version`` (2 or 3; built once and cached)
+        with the parameters of ``law``: the same bits as ``law`` delayed one step
+        (docs/design.md §9.2)."""
         from ..fmu.native.controller import ensure_skyhook_fmu
 
         return cls(
-            Path(ensure_skyhook_fmu(2, cache_root)),
+            Path(ensure_skyhook_fmu(fmi_version, cache_root)),
             {"skyhook.gain": float(law.gain), "skyhook.force_limit": float(law.force_limit)},
         )

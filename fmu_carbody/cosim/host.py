@@ -73,6 +73,7 @@ __all__ = [
     "choose_loop",
     "fmu_parameter_values",
     "min_comfort_duration",
+    "open_native",
     "profile_period",
     "run_profile",
     "simulate",
@@ -314,8 +315,8 @@ def _track_inputs(
 
 
 def check_fmu(fmu_path: str | Path) -> Any:
-    """Check that ``fmu_path`` is a readable CarbodyVertical FMI 2.0 co-simulation FMU, native or
-    pythonfmu.
+    """Check that ``fmu_path`` is a readable CarbodyVertical FMI 2.0 or 3.0 co-simulation FMU,
+    native or pythonfmu.
 
     Cheap (reads the model description only): call it before a long preparation.
 
@@ -331,7 +332,7 @@ def check_fmu(fmu_path: str | Path) -> Any:
     ValueError
         Naming the file: not a zip archive, no ``modelDescription.xml``, an unreadable model
         description, not the co-simulation FMU of model identifier ``CarbodyVertical``, or
-        not FMI 2.0 (the host drives FMI 2.0 FMUs).
+        neither FMI 2.0 nor 3.0.
     """
     import zipfile
 
@@ -357,10 +358,10 @@ def check_fmu(fmu_path: str | Path) -> Any:
     if found != MODEL_IDENTIFIER:
         got = "no co-simulation interface" if found is None else f"model identifier {found!r}"
         raise ValueError(f"{what}: it has {got}")
-    if md.fmiVersion != "2.0":
+    if md.fmiVersion not in ("2.0", "3.0"):
         raise ValueError(
-            f"fmu_path = {str(path)!r}: an FMI {md.fmiVersion} FMU; the host runs FMI 2.0 "
-            "co-simulation FMUs (build one with fmi_version=2, the default)"
+            f"fmu_path = {str(path)!r}: an FMI {md.fmiVersion} FMU; the host runs FMI 2.0 and "
+            "3.0 co-simulation FMUs"
         )
     return md
 
@@ -423,6 +424,37 @@ def raw_fmi2_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
         real_io(("fmi2SetReal", dll)),
         do_step(("fmi2DoStep", dll)),
         real_io(("fmi2GetReal", dll)),
+    )
+
+
+def raw_fmi3_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
+    """fmi3SetFloat64, fmi3DoStep, fmi3GetFloat64 of a loaded FMI 3.0 binary with the
+    signatures of :func:`raw_fmi2_functions` (raw addresses; no event mode, no early return).
+
+    ``do_step`` returns fmi3Error (3) for a step that returned OK or Warning but asked to
+    terminate the simulation (terminateSimulation = true).
+    """
+    vp, sz = ctypes.c_void_p, ctypes.c_size_t
+    real_io = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, sz, vp, sz)
+    step = ctypes.CFUNCTYPE(
+        ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_bool, vp, vp, vp, vp
+    )
+    set64, get64 = real_io(("fmi3SetFloat64", dll)), real_io(("fmi3GetFloat64", dll))
+    do3 = step(("fmi3DoStep", dll))
+    flags, last = (ctypes.c_bool * 3)(), ctypes.c_double()
+    event, end, early = (
+        ctypes.addressof(flags) + i * ctypes.sizeof(ctypes.c_bool) for i in range(3)
+    )
+    p_last = ctypes.addressof(last)
+
+    def do_step(comp: int, t: float, h: float, no_prior: int) -> int:
+        status = do3(comp, t, h, bool(no_prior), event, end, early, p_last)
+        return 3 if status <= 1 and flags[1] else status
+
+    return (
+        lambda comp, vr, n, v: set64(comp, vr, n, v, n),
+        do_step,
+        lambda comp, vr, n, v: get64(comp, vr, n, v, n),
     )
 
 
@@ -676,27 +708,37 @@ def _controller_label(controller: object, delay: int) -> str | None:
 
 
 def _python_session(md, unzipdir, path, values, arrays, refs, controller, progress, delay):
-    """Instantiate and initialise the FMU through fmpy, run :func:`_loop`, terminate."""
+    """Instantiate and initialise the FMU through fmpy (FMU2Slave, or FMU3Slave for FMI 3.0),
+    run :func:`_loop`, terminate."""
     from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
     from tqdm import tqdm
 
     (real_params, int_params), (U, Y, t, step_s), (vr_in, vr_out, names) = values, arrays, refs
     vrs, _ = _value_references(md)
-    slave = FMU2Slave(
+    fmi3 = md.fmiVersion == "3.0"
+    slave = (FMU3Slave if fmi3 else FMU2Slave)(
         guid=md.guid,
         unzipDirectory=unzipdir,
         modelIdentifier=md.coSimulation.modelIdentifier,
         instanceName="fmu_carbody_host",
     )
+    set_real = slave.setFloat64 if fmi3 else slave.setReal
     slave.instantiate()
     try:
-        slave.setupExperiment(startTime=0.0, stopTime=float(t[-1]))
-        slave.setReal([vrs[n] for n in real_params], list(real_params.values()))
-        slave.setInteger([vrs[n] for n in int_params], list(int_params.values()))
-        slave.enterInitializationMode()
+        if not fmi3:
+            slave.setupExperiment(startTime=0.0, stopTime=float(t[-1]))
+        set_real([vrs[n] for n in real_params], list(real_params.values()))
+        (slave.setInt32 if fmi3 else slave.setInteger)(
+            [vrs[n] for n in int_params], list(int_params.values())
+        )
+        if fmi3:
+            slave.enterInitializationMode(startTime=0.0, stopTime=float(t[-1]))
+        else:
+            slave.enterInitializationMode()
         # The track under the wheelsets at t_0 (z_0, dz_0; forces 0): the FMU starts in
         # static equilibrium on it, and row 0 reads the outputs with these inputs.
-        slave.setReal(list(vr_in)[:8], U[0, :8].tolist())
+        set_real(list(vr_in)[:8], U[0, :8].tolist())
         slave.exitInitializationMode()
         _loop(slave, U, Y, t, step_s, vr_in, vr_out, names, controller, progress, tqdm, delay)
         slave.terminate()
@@ -713,14 +755,22 @@ def _binary(unzipdir: str | Path, md: Any) -> Path:
     import fmpy
 
     name = md.coSimulation.modelIdentifier + fmpy.sharedLibraryExtension
-    return Path(unzipdir, "binaries", fmpy.platform, name)
+    platform = fmpy.platform_tuple if md.fmiVersion == "3.0" else fmpy.platform
+    return Path(unzipdir, "binaries", platform, name)
 
 
-def _open_native(unzipdir: str | Path, md: Any, label: str, instance: str):
+def open_native(unzipdir: str | Path, md: Any, label: str, instance: str):
+    """The extracted FMU of model description ``md`` as a
+    :class:`~fmu_carbody.cosim.native_loop.NativeFmu` of its FMI version, instantiated with
+    its resource location (FMI 2.0: the ``file:`` URI; FMI 3.0: the path, trailing separator)."""
+    import os
+
     from .native_loop import NativeFmu
 
-    resources = Path(unzipdir, "resources").resolve().as_uri()
-    return NativeFmu(_binary(unzipdir, md), label, instance, md.guid, resources)
+    resources = Path(unzipdir, "resources").resolve()
+    version = 3 if md.fmiVersion == "3.0" else 2
+    location = str(resources) + os.sep if version == 3 else resources.as_uri()
+    return NativeFmu(_binary(unzipdir, md), label, instance, md.guid, location, version)
 
 
 def _native_session(md, unzipdir, path, values, arrays, refs, controller, progress, delay):
@@ -731,7 +781,7 @@ def _native_session(md, unzipdir, path, values, arrays, refs, controller, progre
     (real_params, int_params), (U, Y, t, step_s), (vr_in, vr_out, names) = values, arrays, refs
     vrs, _ = _value_references(md)
     with contextlib.ExitStack() as stack:
-        vehicle = _open_native(unzipdir, md, path.name, "fmu_carbody_host")
+        vehicle = open_native(unzipdir, md, path.name, "fmu_carbody_host")
         stack.callback(vehicle.close)
         vehicle.setup_experiment(0.0, float(t[-1]))
         vehicle.set_real([vrs[n] for n in real_params], list(real_params.values()))
@@ -800,7 +850,7 @@ def _couple(stack, controller: ControllerFmu, names, y0, stop: float):
     vrs, _ = _value_references(md)
     unzipdir = stack.enter_context(tempfile.TemporaryDirectory(prefix="fmu_carbody_ctrl_"))
     fmpy.extract(str(fmu_path), unzipdir)
-    fmu = _open_native(unzipdir, md, fmu_path.name, "fmu_carbody_controller")
+    fmu = open_native(unzipdir, md, fmu_path.name, "fmu_carbody_controller")
     stack.callback(fmu.close)
     cols = [names.index(n) for n in controller.inputs]
     vr_in = [vrs[n] for n in controller.inputs]
@@ -821,9 +871,11 @@ def _controller_description(fmu_path: Path, controller: ControllerFmu) -> Any:
     if not fmu_path.is_file():
         raise FileNotFoundError(f"controller fmu_path = {str(fmu_path)!r}: no such FMU file")
     md = fmpy.read_model_description(str(fmu_path))
-    if md.fmiVersion != "2.0" or md.coSimulation is None or fmu_backend(fmu_path) != "native":
+    version_ok = md.fmiVersion in ("2.0", "3.0")
+    if not version_ok or md.coSimulation is None or fmu_backend(fmu_path) != "native":
         raise ValueError(
-            f"controller fmu_path = {str(fmu_path)!r}: must be a native FMI 2.0 co-simulation FMU"
+            f"controller fmu_path = {str(fmu_path)!r}: must be a native FMI 2.0 or 3.0 "
+            "co-simulation FMU"
         )
     causality = {v.name: v.causality for v in md.modelVariables}
     wanted = [(n, "parameter") for n in controller.parameters]
@@ -902,7 +954,9 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm, d
     Per step: three calls with raw addresses into U and Y (no conversions). Passive runs set
     the zero forces once and then only the 8 track inputs.
     """
-    set_real, do_step, get_real = raw_fmi2_functions(slave.dll)
+    fmi3 = type(slave).__name__ == "FMU3Slave"
+    set_real, do_step, get_real = (raw_fmi3_functions if fmi3 else raw_fmi2_functions)(slave.dll)
+    prefix = "fmi3" if fmi3 else "fmi2"
     comp = slave.component
     n_out = len(names)
     u0, urow = U.ctypes.data, U.strides[0]
@@ -915,7 +969,7 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm, d
             if interrupt.requested:  # the FMU's Python code was hit by a (second) Ctrl-C
                 raise KeyboardInterrupt
             label = _FMI2_STATUS[status] if status < len(_FMI2_STATUS) else str(status)
-            raise RuntimeError(f"{what} returned fmi2{label} at t = {t[k]:.6g} s (step {k})")
+            raise RuntimeError(f"{what} returned {prefix}{label} at t = {t[k]:.6g} s (step {k})")
 
     interrupt = _DeferredInterrupt()  # active in the stepping loop only
     check(get_real(comp, p_out, n_out, y0), "fmi2GetReal", 0)
@@ -939,9 +993,9 @@ def _loop(slave, U, Y, t, h, vr_in, vr_out, names, controller, progress, tqdm, d
                 s1 = set_real(comp, p_in, n_set, u0 + k * urow)
                 s2 = do_step(comp, times[k], h, 1)
                 s3 = get_real(comp, p_out, n_out, y0 + (k + 1) * yrow)
-                if (s1 | s2 | s3) > 1:  # any status worse than fmi2Warning
-                    check(s1, "fmi2SetReal", k)
-                    check(s2, "fmi2DoStep", k)
-                    check(s3, "fmi2GetReal", k + 1)
+                if (s1 | s2 | s3) > 1:  # any status worse than Warning
+                    check(s1, "fmi3SetFloat64" if fmi3 else "fmi2SetReal", k)
+                    check(s2, f"{prefix}DoStep", k)
+                    check(s3, "fmi3GetFloat64" if fmi3 else "fmi2GetReal", k + 1)
             bar.update(stop - start)
     U[n, 8:10] = U[n - 1, 8:10] if controller is not None else 0.0

@@ -1,9 +1,12 @@
 /* Drives cosim/native_loop/loop.c without Python, for the ASan/UBSan run of the loop
  * (tests/test_native_loop.py): open, instantiate, initialise and run a native FMU in blocks
- * over heap arrays of exactly n + 1 rows, with a NaN input at one step when asked.
+ * of FMI version 2 or 3 over heap arrays of exactly n + 1 rows, with one input of one step
+ * replaced by a fault value when asked (the fuzz cases: nan, inf, -inf, 1e300, ...).
  *
- *   native_loop_driver BINARY GUID RESOURCES N NAN_STEP VR_IN(10, comma) VR_OUT(3, comma)
+ *   native_loop_driver BINARY VERSION TOKEN RESOURCES N FAULT_STEP FAULT_VALUE FAULT_INPUT
+ *                      VR_IN(10, comma) VR_OUT(3, comma)
  *
+ * FAULT_STEP < 0: no fault. FAULT_VALUE is read by strtod; FAULT_INPUT is its column 0..9.
  * Prints "ok <y[n][0]>" or "failed step <k> status <s> call <name>"; exit 0 either way
  * (everything freed), 2 on a load or instantiate error (message printed).
  */
@@ -13,7 +16,7 @@
 
 typedef void nl_log_fn(void *, const char *, int, const char *, const char *);
 typedef struct {
-    void *vehicle, *controller;
+    void *vehicle, *controller, *source;
     long k_start, k_stop;
     const double *times;
     double h;
@@ -23,14 +26,18 @@ typedef struct {
     const unsigned *vr_in;
     double *y;
     int n_out;
-    const unsigned *vr_out, *ctrl_vr_in;
+    const unsigned *vr_out;
+    int n_ctrl_in;
+    const unsigned *ctrl_vr_in;
     const int *ctrl_cols;
     const unsigned *ctrl_vr_out;
+    int n_src;
+    const unsigned *src_vr_out;
     long fail_step;
-    int fail_status, fail_controller;
+    int fail_status, fail_fmu;
     const char *fail_call;
 } nl_block;
-void *nl_open(const char *, nl_log_fn *, void *, char *, size_t);
+void *nl_open(const char *, int, nl_log_fn *, void *, char *, size_t);
 int nl_instantiate(void *, const char *, const char *, const char *, int);
 int nl_setup_experiment(void *, double, double);
 int nl_enter_initialization(void *);
@@ -58,22 +65,25 @@ static void parse(const char *text, unsigned *out, int n) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 8) return 3;
+    if (argc != 11) return 3;
     char err[1024];
-    void *f = nl_open(argv[1], log_message, NULL, err, sizeof err);
+    void *f = nl_open(argv[1], atoi(argv[2]), log_message, NULL, err, sizeof err);
     if (!f) {
         printf("open failed: %s\n", err);
         return 2;
     }
-    if (nl_instantiate(f, "driver", argv[2], argv[3], 0)) {
+    if (nl_instantiate(f, "driver", argv[3], argv[4], 0)) {
         printf("instantiate failed\n");
         nl_close(f);
         return 2;
     }
-    long n = atol(argv[4]), nan_step = atol(argv[5]);
+    long n = atol(argv[5]), fault_step = atol(argv[6]);
+    double fault = strtod(argv[7], NULL);
+    int fault_input = atoi(argv[8]);
+    if (fault_input < 0 || fault_input > 9) fault_input = 0;
     unsigned vr_in[10], vr_out[3];
-    parse(argv[6], vr_in, 10);
-    parse(argv[7], vr_out, 3);
+    parse(argv[9], vr_in, 10);
+    parse(argv[10], vr_out, 3);
     double *u = (double *)calloc((size_t)(n + 1) * 10, sizeof(double));
     double *y = (double *)calloc((size_t)(n + 1) * 3, sizeof(double));
     double *t = (double *)malloc((size_t)(n + 1) * sizeof(double));
@@ -81,7 +91,7 @@ int main(int argc, char **argv) {
         t[k] = 1e-3 * (double)k;
         for (int j = 0; j < 4; j++) u[10 * k + j] = 1e-3 * sin(t[k] * 20.0 - 0.4 * j);
     }
-    if (nan_step >= 0 && nan_step < n) u[10 * nan_step + 2] = NAN;
+    if (fault_step >= 0 && fault_step < n) u[10 * fault_step + fault_input] = fault;
     int status = nl_setup_experiment(f, 0.0, t[n]) | nl_enter_initialization(f);
     status |= nl_set_real(f, vr_in, 8, u) | nl_exit_initialization(f);
     status |= nl_get_real(f, vr_out, 3, y) | nl_set_real(f, vr_in, 10, u);
@@ -91,11 +101,11 @@ int main(int argc, char **argv) {
     b.h = 1e-3;
     b.u = u;
     b.u_stride = 10;
-    b.n_set = 8;
     b.vr_in = vr_in;
     b.y = y;
     b.n_out = 3;
     b.vr_out = vr_out;
+    b.n_set = fault_input >= 8 ? 10 : 8; /* a fault in a force: set the forces every step */
     int failed = status > 1;
     for (long start = 0; !failed && start < n; start += 1000) {
         b.k_start = start;
