@@ -248,8 +248,12 @@ def _simulate_system(args: argparse.Namespace) -> int:
     print(f"System: {args.system} ({law})", flush=True)
     try:
         result = simulate_system(
-            args.system, progress=_progress(args), trust_python_controller=args.trust_controller
+            args.system,
+            progress=_progress(args),
+            trust_python_controller=args.trust_controller,
+            loop=args.loop,
         )
+        print(f"Loop: {result.loop} ({_LOOP_LABELS[result.loop]})", flush=True)
         paths = _report_and_save(result, args, segment, folder)
     except BaseException:
         if not existed:

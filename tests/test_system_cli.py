@@ -49,6 +49,7 @@ def test_simulate_system_reports_the_comfort_indices(cache, system_package, tmp_
     assert main(["simulate", "--system", str(system_package), "--out", str(tmp_path / "r")]) == 0
     text = capsys.readouterr().out
     assert "Sperling ride index W_z" in text and "delayed 1 step(s)" in text
+    assert "Loop: native" in text  # a package of native FMUs runs in the native loop (§7.7)
     assert (tmp_path / "r" / "summary.json").is_file()
     # The package's skyhook (40 kN s/m, unsaturated) closes the loop of the reference model:
     # its W_z at the centre within the perception filter's start-up allowance over the 19.6 s

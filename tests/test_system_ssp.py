@@ -50,10 +50,11 @@ def package(system_package):
 
 @pytest.fixture(scope="session")
 def host_active(package):
-    """The project's host: Python track and Skyhook, delayed one step."""
+    """The project's host: Python track and Skyhook, delayed one step (the Python loop; the
+    default for this package of native FMUs is the native loop, tests/test_system_native.py)."""
     from fmu_carbody.system.run import simulate_system
 
-    return simulate_system(package, outputs=RECORDED)
+    return simulate_system(package, outputs=RECORDED, loop="python")
 
 
 @pytest.fixture(scope="session")

@@ -75,6 +75,7 @@ __all__ = [
     "min_comfort_duration",
     "open_native",
     "profile_period",
+    "run_native_blocks",
     "run_profile",
     "simulate",
 ]
@@ -795,7 +796,7 @@ def _native_session(md, unzipdir, path, values, arrays, refs, controller, progre
             vehicle.set_real(list(vr_in), U[0])  # forces: zero throughout
         else:
             coupling = _couple(stack, controller, names, Y[0], float(t[-1]))
-        _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress)
+        run_native_blocks(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress)
         vehicle.terminate()
         if coupling is not None:
             coupling.fmu.terminate()
@@ -803,7 +804,12 @@ def _native_session(md, unzipdir, path, values, arrays, refs, controller, progre
     U[n, 8:10] = U[n - 1, 8:10] if controller is not None else 0.0
 
 
-def _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress) -> None:
+def run_native_blocks(
+    vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress, source=None
+) -> None:
+    """Steps 0 … n − 1 in the native loop (:func:`~fmu_carbody.cosim.native_loop.run_blocks`)
+    under the host's progress bar and deferred Ctrl-C (docs/design.md §7.7): 8 inputs set per
+    step (10 with a ``coupling``); a ``source`` FMU gives the track inputs."""
     from tqdm import tqdm
 
     from .native_loop import run_blocks
@@ -833,6 +839,7 @@ def _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress) -
                 n_set,
                 between,
                 _NATIVE_BLOCK,
+                source,
             )
 
 

@@ -33,7 +33,7 @@ from pathlib import Path
 from .. import __version__
 from ..atomic import atomic_write
 from ..fmu.archive import TOKEN_PLACEHOLDER, stamp_token, write_zip
-from .ssp import _values, connections, read_ssp
+from .ssp import connections, parameter_values, read_ssp
 
 __all__ = ["CONTAINER_PLATFORMS", "build_container_fmu"]
 
@@ -95,7 +95,7 @@ def build_container_fmu(ssp_path: str | os.PathLike, out: str | os.PathLike | No
                 for u in md.unitDefinitions:
                     units.setdefault(u.name, u)
                 ssv = info.bindings[component]
-                values[component] = _values(zf.read(ssv), ssv)
+                values[component] = parameter_values(zf.read(ssv), ssv)
         h = info.step_s
         container_vars: list[ModelVariable] = [
             ModelVariable(

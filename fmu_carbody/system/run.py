@@ -33,13 +33,17 @@ from ..cosim.results import SimulationResult
 from ..track import WheelsetInputs, get_spectrum
 from .ssp import COMPONENTS, FORCES, TRACK_OUTPUTS, read_ssp
 
-__all__ = ["run_fmpy_ssp", "run_libcosim", "simulate_system"]
+__all__ = ["run_fmpy_ssp", "run_libcosim", "simulate_system", "system_loop", "system_result"]
 
 #: What :func:`run_libcosim` records besides the requested carbody outputs.
 _FORCE_NAMES = FORCES
 
 
-def _result(info, time_s, outputs, z, dz, forces, source, wall) -> SimulationResult:
+def system_result(
+    info, time_s, outputs, z, dz, forces, source, wall, loop: str = "python"
+) -> SimulationResult:
+    """A package run as a :class:`SimulationResult`: the track outputs ``z``, ``dz`` as the
+    wheelset inputs, ``source`` as its FMU path, ``loop`` the loop that ran it."""
     rate = np.vstack([dz[:-1], dz[-1:]]) if dz.shape[0] else dz
     inputs = WheelsetInputs(
         time=time_s,
@@ -70,6 +74,7 @@ def _result(info, time_s, outputs, z, dz, forces, source, wall) -> SimulationRes
         fmu_path=source,
         wall_time_s=wall,
         transient_override_s=info.transient_s,
+        loop=loop,
     )
 
 
@@ -155,7 +160,7 @@ def run_libcosim(
         else np.zeros((n + 1, 2))
     )
     recorded = {name: series[("carbody", name)] for name in outputs}
-    return _result(info, t, recorded, z, dz, forces, f"libcosim: {ssp_path}", wall)
+    return system_result(info, t, recorded, z, dz, forces, f"libcosim: {ssp_path}", wall)
 
 
 def _libcosim_error() -> str:
@@ -194,7 +199,7 @@ def run_fmpy_ssp(
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import Parameter, ParameterSet
 
-    from .ssp import RECORDED, _values
+    from .ssp import RECORDED, parameter_values
 
     for name in outputs:
         if name not in RECORDED:
@@ -206,7 +211,7 @@ def run_fmpy_ssp(
     parameters = ParameterSet(name="package")
     with zipfile.ZipFile(ssp_path) as zf:
         for component, entry in info.bindings.items():
-            for key, value in _values(zf.read(entry), entry).items():
+            for key, value in parameter_values(zf.read(entry), entry).items():
                 parameters.parameters.append(
                     Parameter(name=f"{component}.{key}", type="Real", value=repr(value))
                 )
@@ -240,7 +245,7 @@ def run_fmpy_ssp(
         else np.zeros((n + 1, 2))
     )
     recorded = {name: column(f"carbody.{name}") for name in outputs}
-    return _result(info, t, recorded, z, dz, forces, f"fmpy simulate_ssp: {ssp_path}", wall)
+    return system_result(info, t, recorded, z, dz, forces, f"fmpy simulate_ssp: {ssp_path}", wall)
 
 
 def simulate_system(
@@ -250,25 +255,40 @@ def simulate_system(
     progress: bool | None = None,
     controller_delay_steps: int = 1,
     trust_python_controller: bool = False,
+    loop: str | None = None,
 ) -> SimulationResult:
     """The project's host run of the package (``fmu-carbody simulate --system``).
 
-    The package's CarbodyVertical FMU, driven by :func:`~fmu_carbody.cosim.host.simulate` with
-    the track the package's TrackIrregularity reproduces (the same spectrum, seed and period, or
-    its measured profile) and the package's controller in Python — the Skyhook law of a native
-    SkyhookController as :class:`~fmu_carbody.cosim.control.Skyhook`, or the controller an
-    exported Python controller FMU carries, unpickled only with
-    ``trust_python_controller=True`` — delayed ``controller_delay_steps`` (1: as a fixed-step
-    Jacobi master couples the sampled controller FMU; docs/design.md §9.4). The comfort window
-    is the track's period.
+    ``loop="native"`` (the default when every FMU of the package is native and
+    ``controller_delay_steps`` is the Jacobi master's 1): the whole package — track, carbody
+    and controller FMU — in the native loop
+    (:func:`~fmu_carbody.system.native.run_native_system`, docs/design.md §7.7).
+
+    ``loop="python"``: the package's CarbodyVertical FMU, driven by
+    :func:`~fmu_carbody.cosim.host.simulate` with the track the package's TrackIrregularity
+    reproduces (the same spectrum, seed and period, or its measured profile) and the package's
+    controller in Python — the Skyhook law of a native SkyhookController as
+    :class:`~fmu_carbody.cosim.control.Skyhook`, or the controller an exported Python
+    controller FMU carries, unpickled only with ``trust_python_controller=True`` — delayed
+    ``controller_delay_steps`` (1: as a fixed-step Jacobi master couples the sampled
+    controller FMU; docs/design.md §9.4). The comfort window is the track's period. The
+    result's ``loop`` says which ran.
 
     Raises
     ------
+    ValueError
+        An unknown ``loop``; ``loop="native"`` with a pythonfmu FMU in the package or a
+        ``controller_delay_steps`` other than 1 for a package with a controller.
     UntrustedControllerError
         For a pickled Python controller without ``trust_python_controller=True`` (unpickling
         runs the package's Python code with the user's rights; docs/design.md §9.3).
     """
     info = read_ssp(ssp_path)
+    info.check_trusted(trust_python_controller)
+    if system_loop(loop, ssp_path, info, controller_delay_steps) == "native":
+        from .native import run_native_system
+
+        return run_native_system(ssp_path, outputs, progress=progress)
     controller = info.host_controller(trust_python_controller=trust_python_controller)
     with tempfile.TemporaryDirectory(prefix="fmu_carbody_system_") as tmp:
         fmu = Path(tmp) / COMPONENTS["carbody"]
@@ -290,6 +310,7 @@ def simulate_system(
             max_frequency_hz=info.max_frequency_hz,
             transient_s=info.transient_s,
             controller_delay_steps=controller_delay_steps if controller is not None else 0,
+            loop=loop,  # "python", or None: the host's choice for the carbody FMU
         )
     if info.spectrum is None:
         return result
@@ -297,3 +318,32 @@ def simulate_system(
     return dataclasses.replace(
         result, track=info.spectrum, spectrum=get_spectrum(info.spectrum), seed=info.seed
     )
+
+
+def system_loop(loop: str | None, ssp_path, info, controller_delay_steps: int = 1) -> str:
+    """The loop :func:`simulate_system` takes (docs/design.md §7.7): ``loop`` if it can run the
+    package, else the error; None: ``"native"`` if every FMU of the package is native and the
+    coupling is the Jacobi master's (``controller_delay_steps=1``, or no controller)."""
+    from ..cosim.host import LOOPS
+    from .native import package_is_native
+
+    if loop is not None and loop not in LOOPS:
+        raise ValueError(f"loop = {loop!r}: must be one of {', '.join(LOOPS)} (or None)")
+    jacobi = info.controller is None or controller_delay_steps == 1
+    if loop == "python":
+        return loop
+    native = package_is_native(ssp_path, info)
+    if loop is None:
+        return "native" if native and jacobi else "python"
+    if not native:
+        raise ValueError(
+            f"loop = 'native': a component of {ssp_path} is a pythonfmu FMU; the native loop "
+            "runs native FMUs only; use loop='python'"
+        )
+    if not jacobi:
+        raise ValueError(
+            f"loop = 'native', controller_delay_steps = {controller_delay_steps!r}: the native "
+            "loop couples the package's controller FMU as a Jacobi master (one-step delay); "
+            "leave it out, or use loop='python'"
+        )
+    return loop

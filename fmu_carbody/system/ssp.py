@@ -622,7 +622,9 @@ def validate_ssd(ssd: bytes) -> None:
         raise ValueError(f"SystemStructure.ssd does not validate against SSP 1.0: {lines}")
 
 
-def _values(ssv: bytes, where: str) -> dict[str, float | int]:
+def parameter_values(ssv: bytes, where: str) -> dict[str, float | int]:
+    """The parameter values of an SSV file's bytes by name: Reals as float (``INF`` is +inf),
+    Integers as int; errors name ``where`` (the entry)."""
     try:
         root = fromstring(ssv)
     except ParseError as exc:
@@ -811,7 +813,9 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
                         f"{path}: {entry}: belongs to no component of SystemStructure.ssd "
                         f"(components: {', '.join(f'{c} = {fmus[c]}' for c in fmus)})"
                     )
-            ssv = {c: _values(zf.read(bindings[c]), f"{path}: {bindings[c]}") for c in fmus}
+            ssv = {
+                c: parameter_values(zf.read(bindings[c]), f"{path}: {bindings[c]}") for c in fmus
+            }
             csv = (
                 zf.read(f"resources/{PROFILE_CSV}") if f"resources/{PROFILE_CSV}" in names else None
             )
