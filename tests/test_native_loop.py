@@ -86,6 +86,24 @@ def test_skyhook_fmu_in_the_native_loop_equals_the_python_skyhook_delayed_one_st
     assert np.std(a[1000:]) < 0.9 * np.std(b[1000:])  # the skyhook damps the carbody
 
 
+@VERSIONS
+def test_skyhook_fmu_stepped_first_equals_the_undelayed_python_skyhook(
+    native_fmu, version, fmu_cache
+):
+    """Gauss-Seidel, controller first (controller_delay_steps=0): the sampled controller's
+    output after its step from t_k is law(v_k), the force of the vehicle's step from t_k —
+    the host's undelayed loop, bit for bit (docs/design.md §9.4)."""
+    law = Skyhook(gain=60e3, force_limit=2e3)
+    fmu = ControllerFmu.skyhook(law, cache_root=fmu_cache, fmi_version=version)
+    native = simulate(native_fmu, controller=fmu, controller_delay_steps=0, **RUN)
+    python = simulate(native_fmu, controller=law, **RUN)
+    assert (native.loop, python.loop) == ("native", "python")
+    assert "Gauss-Seidel" in native.controller
+    _equal(native, python)
+    delayed = simulate(native_fmu, controller=fmu, **RUN)  # Jacobi: not the same run
+    assert not np.array_equal(delayed.forces, native.forces)
+
+
 def test_the_loop_is_chosen_by_fmu_and_controller(
     native_fmu2, native_fmu3, pythonfmu_fmu, fmu_cache
 ):
@@ -106,8 +124,8 @@ def test_the_loop_is_chosen_by_fmu_and_controller(
         choose_loop("python", native_fmu2, fmu)
     with pytest.raises(ValueError, match="loop = 'fast'"):
         choose_loop("fast", native_fmu2, None)
-    with pytest.raises(ValueError, match="controller_delay_steps = 0: a ControllerFmu"):
-        simulate(native_fmu2, controller=fmu, controller_delay_steps=0, **RUN)
+    with pytest.raises(ValueError, match="controller_delay_steps = 2: a ControllerFmu"):
+        simulate(native_fmu2, controller=fmu, controller_delay_steps=2, **RUN)
 
 
 @pytest.mark.slow

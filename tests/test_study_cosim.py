@@ -48,3 +48,44 @@ def test_cosim_study_in_workers_matches_simulate(tmp_path):
             assert got[i, x, "sperling_band"] == r.sperling(out, "band")
     # Different speeds and seeds give different rides (the points really were distinct runs).
     assert len({got[i, 12.25, "sperling"] for i in range(4)}) == 4
+
+
+def test_a_skyhook_study_task_runs_in_the_native_loop_with_the_undelayed_law(tmp_path, monkeypatch):
+    """A skyhook co-simulation task: the SkyhookController FMU in the native loop, stepped
+    first (docs/design.md §7.7): each index the very bits of the Python Skyhook's undelayed
+    run through the Python loop."""
+    import fmu_carbody.cosim.host as host
+    from fmu_carbody.cosim.control import Skyhook
+
+    spec = parse_spec(
+        {**SPEC, "cosim": {"duration_s": 16.0, "step_s": 0.004, "controller": "skyhook"}}
+    )
+    loops = []
+    real = host.simulate
+
+    def spy(*args, **kwargs):
+        result = real(*args, **kwargs)
+        loops.append(result.loop)
+        return result
+
+    monkeypatch.setattr(host, "simulate", spy)
+    point = spec.points[0]
+    rows = spec.evaluator().cosimulate(point)
+    assert loops == ["native"], rows
+    inp = spec.resolve(point)
+    ref = real(
+        params=inp["params"],
+        speed_kmh=point["speed_kmh"],
+        duration_s=16.0,
+        step_s=0.004,
+        seed=point["seed"],
+        controller=Skyhook(40e3, 10e3),
+        outputs=["sensor.acc[1]", "sensor.acc[2]"],
+        sensors=(12.25, 3.5, 3.5),
+        progress=False,
+        loop="python",
+    )
+    got = {(r["position_m"], r["index"]): r["value"] for r in rows}
+    for k, x in enumerate(POSITIONS):
+        assert got[x, "sperling"] == ref.sperling(f"sensor.acc[{k + 1}]", "filter")
+        assert got[x, "sperling_band"] == ref.sperling(f"sensor.acc[{k + 1}]", "band")

@@ -529,7 +529,9 @@ def simulate(
         t_{k−d})`` (those of t_0 for k < d). 0 (the default for a callable): the controller
         sees the outputs of the step's start. 1 reproduces a fixed-step Jacobi master coupling
         the vehicle FMU with a sampled controller FMU (libcosim, an SSP package, the container
-        FMU: docs/design.md §9.4). A ControllerFmu has that coupling: None or 1 only.
+        FMU: docs/design.md §9.4). A ControllerFmu: None or 1 couples it so (Jacobi); 0 steps
+        it first (Gauss-Seidel, controller first: F_k = law(outputs at t_k), docs/design.md
+        §7.7).
     loop : {"native", "python"}, optional
         The co-simulation loop (docs/design.md §7.7): ``"native"`` runs it in C (the FMU's
         binary called directly, no Python per step; native FMUs with no controller or a
@@ -642,7 +644,8 @@ LOOPS = ("native", "python")
 
 
 def _check_controller(controller: object, delay: int | None) -> int:
-    """The controller's coupling delay d [steps] (checked); a ControllerFmu's is 1."""
+    """The controller's coupling delay d [steps] (checked); a ControllerFmu's is 1 (Jacobi)
+    or 0 (Gauss-Seidel, controller first)."""
     fmu_controller = isinstance(controller, ControllerFmu)
     if controller is not None and not fmu_controller and not callable(controller):
         raise ValueError(
@@ -653,10 +656,10 @@ def _check_controller(controller: object, delay: int | None) -> int:
         return 1 if fmu_controller else 0
     if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
         raise ValueError(f"controller_delay_steps = {delay!r}: must be a whole number of steps ≥ 0")
-    if fmu_controller and delay != 1:
+    if fmu_controller and delay not in (0, 1):
         raise ValueError(
             f"controller_delay_steps = {delay!r}: a ControllerFmu is coupled by a Jacobi "
-            "master, a one-step delay (leave it out, or 1)"
+            "master (1, the default: a one-step delay) or Gauss-Seidel, controller first (0)"
         )
     return delay
 
@@ -704,6 +707,8 @@ def _controller_label(controller: object, delay: int) -> str | None:
     if controller is None:
         return None
     if isinstance(controller, ControllerFmu):
+        if delay == 0:
+            return f"{controller!r}, Gauss-Seidel coupling (controller first, no delay)"
         return f"{controller!r}, Jacobi coupling (one-step delay)"
     return repr(controller) + (f", delayed {delay} step(s)" if delay else "")
 
@@ -795,7 +800,7 @@ def _native_session(md, unzipdir, path, values, arrays, refs, controller, progre
         if controller is None:
             vehicle.set_real(list(vr_in), U[0])  # forces: zero throughout
         else:
-            coupling = _couple(stack, controller, names, Y[0], float(t[-1]))
+            coupling = _couple(stack, controller, names, Y[0], float(t[-1]), delay == 0)
         run_native_blocks(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress)
         vehicle.terminate()
         if coupling is not None:
@@ -843,9 +848,9 @@ def run_native_blocks(
             )
 
 
-def _couple(stack, controller: ControllerFmu, names, y0, stop: float):
+def _couple(stack, controller: ControllerFmu, names, y0, stop: float, gauss_seidel: bool):
     """Open, parameterise and initialise the controller FMU on the outputs ``y0`` at t_0;
-    its Jacobi coupling to the vehicle (docs/design.md §9.4)."""
+    its Jacobi (or Gauss-Seidel) coupling to the vehicle (docs/design.md §9.4)."""
     import tempfile
 
     import fmpy
@@ -866,7 +871,7 @@ def _couple(stack, controller: ControllerFmu, names, y0, stop: float):
     fmu.enter_initialization()
     fmu.set_real(vr_in, [float(y0[c]) for c in cols])
     fmu.exit_initialization()
-    return Coupling(fmu, vr_in, cols, [vrs[n] for n in controller.outputs])
+    return Coupling(fmu, vr_in, cols, [vrs[n] for n in controller.outputs], gauss_seidel)
 
 
 def _controller_description(fmu_path: Path, controller: ControllerFmu) -> Any:

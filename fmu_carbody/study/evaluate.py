@@ -195,14 +195,15 @@ class PointEvaluator:
     # ------------------------------------------------------------------ cosim
     def cosimulate(self, point: Mapping[str, Any]) -> list[dict] | PointFailure:
         """Rows of one co-simulation point (an FMU run through
-        :func:`fmu_carbody.cosim.host.simulate` with its default FMU)."""
+        :func:`fmu_carbody.cosim.host.simulate` with its default FMU, in the native loop;
+        docs/design.md §7.7)."""
         try:
             return self._rows(self._cosim_values(self.resolve(point)))
         except Exception as exc:  # recorded with the point
             return PointFailure.of(exc)
 
     def _cosim_values(self, inp: dict) -> np.ndarray:
-        from ..cosim.control import Skyhook
+        from ..cosim.control import ControllerFmu, Skyhook
         from ..cosim.host import simulate
         from ..track import read_profile
 
@@ -210,7 +211,10 @@ class PointEvaluator:
         c = self.cosim
         controller = None
         if c.get("controller") == "skyhook":
-            controller = Skyhook(c.get("gain", 40e3), c.get("force_limit", 10e3))
+            # The SkyhookController FMU stepped first (Gauss-Seidel): the undelayed law of
+            # Skyhook, bit for bit, in the native loop (docs/design.md §7.7, §9.4).
+            law = Skyhook(c.get("gain", 40e3), c.get("force_limit", 10e3))
+            controller = ControllerFmu.skyhook(law)
         track = read_profile(inp["profile"]) if inp["profile"] else inp["track"]
         x = list(self.positions)
         sensors = (x + [x[-1]] * 3)[:3]
@@ -226,6 +230,7 @@ class PointEvaluator:
             outputs=outputs,
             sensors=sensors,
             progress=False,
+            controller_delay_steps=None if controller is None else 0,
         )
         methods = {"sperling": "filter", "sperling_band": "band"}
         values = np.empty((len(self.indices), len(x)))

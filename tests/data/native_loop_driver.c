@@ -31,6 +31,7 @@ typedef struct {
     const unsigned *ctrl_vr_in;
     const int *ctrl_cols;
     const unsigned *ctrl_vr_out;
+    int ctrl_first;
     int n_src;
     const unsigned *src_vr_out;
     long fail_step;

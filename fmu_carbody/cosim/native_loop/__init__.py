@@ -78,6 +78,7 @@ class _Block(ctypes.Structure):
         ("ctrl_vr_in", ctypes.c_void_p),
         ("ctrl_cols", ctypes.c_void_p),
         ("ctrl_vr_out", ctypes.c_void_p),
+        ("ctrl_first", ctypes.c_int),
         ("n_src", ctypes.c_int),
         ("src_vr_out", ctypes.c_void_p),
         ("fail_step", ctypes.c_long),
@@ -294,11 +295,20 @@ class NativeFmu:
 
 
 class Coupling:
-    """A controller FMU coupled Jacobi-style: its inputs ``vr_in`` are set from the columns
-    ``cols`` of the recorded outputs at t_k, its outputs ``vr_out`` are the forces F_k."""
+    """A controller FMU coupled to the vehicle: its inputs ``vr_in`` are set from the columns
+    ``cols`` of the recorded outputs at t_k, its outputs ``vr_out`` are the forces F_k.
+
+    Jacobi (default): its outputs at t_k are read before it steps (a sampled controller's
+    one-step delay). ``gauss_seidel``: it steps from t_k first and its outputs at t_{k+1} are
+    the forces of the vehicle's step from t_k (no delay; docs/design.md §9.4)."""
 
     def __init__(
-        self, fmu: NativeFmu, vr_in: Sequence[int], cols: Sequence[int], vr_out: Sequence[int]
+        self,
+        fmu: NativeFmu,
+        vr_in: Sequence[int],
+        cols: Sequence[int],
+        vr_out: Sequence[int],
+        gauss_seidel: bool = False,
     ) -> None:
         if not 0 < len(vr_in) <= MAX_CONTROLLER_INPUTS or len(cols) != len(vr_in):
             raise ValueError(
@@ -306,6 +316,7 @@ class Coupling:
                 f"{MAX_CONTROLLER_INPUTS}, each from one recorded output"
             )
         self.fmu = fmu
+        self.gauss_seidel = gauss_seidel
         self.n_in = len(vr_in)
         self.vr_in, self.vr_out = _u32(vr_in), _u32(vr_out)
         self.cols = (ctypes.c_int * len(cols))(*cols)
@@ -366,6 +377,7 @@ def run_blocks(
         b.ctrl_vr_in = ctypes.addressof(coupling.vr_in)
         b.ctrl_cols = ctypes.addressof(coupling.cols)
         b.ctrl_vr_out = ctypes.addressof(coupling.vr_out)
+        b.ctrl_first = int(coupling.gauss_seidel)
     if source is not None:
         fmus[2] = source.fmu
         b.source = source.fmu.handle

@@ -91,6 +91,7 @@ typedef struct {
     const unsigned *ctrl_vr_in;
     const int *ctrl_cols;        /* ... set from these columns of y */
     const unsigned *ctrl_vr_out; /* 2 controller outputs, into u[8], u[9] */
+    int ctrl_first;              /* 1: Gauss-Seidel, the controller steps first (no delay) */
     int n_src;                   /* source outputs (at most 8) into u[0 .. n_src) */
     const unsigned *src_vr_out;
     /* filled on failure */
@@ -311,6 +312,9 @@ static int failed(nl_block *b, long k, int status, int which, const nl_fmu *f, i
  * any FMU steps. With a source (the track FMU), first read its outputs at t_k into
  * u_k[0 .. n_src); with a controller, read its outputs at t_k into u_k[8..9] and set its
  * inputs from row k of y. The vehicle steps first, then the controller, then the source.
+ * With ctrl_first (Gauss-Seidel, controller first) the controller's inputs are set from row
+ * k and it steps from t_k before its outputs are read into u_k[8..9]: for a sampled
+ * controller F_k = law(y_k), the undelayed loop (docs/design.md §9.4).
  * Returns 0, or 1 with the failure recorded in b; 2 for a block the loop cannot couple. */
 NL_EXPORT int nl_run(nl_block *b) {
     nl_fmu *v = b->vehicle, *c = b->controller, *src = b->source;
@@ -324,12 +328,16 @@ NL_EXPORT int nl_run(nl_block *b) {
             const double *y = b->y + k * b->n_out;
             double inputs[NL_MAX_COUPLED];
             for (int i = 0; i < b->n_ctrl_in; i++) inputs[i] = y[b->ctrl_cols[i]];
-            CHECK(get_real(c, b->ctrl_vr_out, 2, u + 8), c, 1, GET);
+            if (!b->ctrl_first) CHECK(get_real(c, b->ctrl_vr_out, 2, u + 8), c, 1, GET);
             CHECK(set_real(c, b->ctrl_vr_in, (size_t)b->n_ctrl_in, inputs), c, 1, SET);
+            if (b->ctrl_first) {
+                CHECK(do_step(c, b->times[k], b->h), c, 1, STEP);
+                CHECK(get_real(c, b->ctrl_vr_out, 2, u + 8), c, 1, GET);
+            }
         }
         CHECK(set_real(v, b->vr_in, (size_t)b->n_set, u), v, 0, SET);
         CHECK(do_step(v, b->times[k], b->h), v, 0, STEP);
-        if (c) CHECK(do_step(c, b->times[k], b->h), c, 1, STEP);
+        if (c && !b->ctrl_first) CHECK(do_step(c, b->times[k], b->h), c, 1, STEP);
         if (src) CHECK(do_step(src, b->times[k], b->h), src, 2, STEP);
         CHECK(get_real(v, b->vr_out, (size_t)b->n_out, b->y + (k + 1) * b->n_out), v, 0, GET);
     }
