@@ -9,11 +9,19 @@
 2. **The loop alone**: the native loop's steps/s (8 inputs set, doStep, 3 outputs read per
    step, from arrays; nothing else timed) against the C host of ``examples/c_host`` on the
    same FMU (``--bench``, the same three calls per step from a table). Target: ≥ 0.7×.
+3. **Co-simulation study**: 8 points of 60 s at 1 ms (passive, 8 seeds) by ``run_study`` on
+   a 2-worker LocalCluster, ``cosim.loop = "native"`` against ``"python"`` (today's engine
+   with the Python loop), on the same cluster, both warmed. Target: ≥ 5× faster.
+4. **SSP package**: the skyhook package of ``fmu-carbody system`` for 60 s run by
+   ``simulate_system`` (the whole package in the native loop) against libcosim's run of it
+   (``run_libcosim``), each call timed whole (reading the package, loading the FMUs, the
+   run). Target: ≥ 20× faster.
 
 The FMU is the package's native FMU (FMI 2.0), built or taken from the cache before timing;
 the C host is compiled by the pinned zig. Runs alternate; medians are compared.
 
-Run: ``python benchmarks/bench_native_loop.py [--duration 200] [--steps 500000] [--repeat 3]``.
+Run: ``python benchmarks/bench_native_loop.py [--duration 200] [--steps 500000] [--repeat 3]
+[--study-duration 60] [--points 8] [--ssp-duration 60]``.
 """
 
 from __future__ import annotations
@@ -47,6 +55,8 @@ from fmu_carbody.track import wheelset_inputs  # noqa: E402
 
 TARGET_PIPELINE = 0.1
 TARGET_LOOP = 0.7
+TARGET_STUDY = 5.0
+TARGET_SSP = 20.0
 C_HOST = Path(__file__).resolve().parents[1] / "examples" / "c_host" / "c_host.c"
 
 
@@ -145,22 +155,61 @@ def _pipelines(fmu: Path, duration: float, repeat: int) -> dict[str, list]:
     return {k: [statistics.median(r[i] for r in v) for i in range(2)] for k, v in runs.items()}
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=200.0, help="simulated time [s]")
-    parser.add_argument("--steps", type=int, default=500_000, help="steps of the loop alone")
-    parser.add_argument("--repeat", type=int, default=3, help="runs of each (median taken)")
-    args = parser.parse_args()
-    if not sys.platform.startswith("linux"):
-        raise SystemExit("bench_native_loop: the C host comparison is built for Linux here")
-    fmu = ensure_fmu(backend="native")
-    host_run(fmu, 20.0, "native")  # warm: imports, the loop library, caches
-    med = _pipelines(fmu, args.duration, args.repeat)
+def _study_spec(duration: float, points: int, loop: str):
+    from fmu_carbody.study import parse_spec
+
+    return parse_spec(
+        {
+            "study": {"kind": "cosim", "positions": [0.0, 12.25, 24.5], "indices": ["sperling"]},
+            "cosim": {"duration_s": duration, "step_s": H, "loop": loop},
+            "factors": {"seed": {"values": list(range(points))}},
+        }
+    )
+
+
+def study_ratio(duration: float, points: int, repeat: int) -> tuple[float, float]:
+    """Median wall times [s] of the study on 2 workers: Python loop, native loop."""
+    from fmu_carbody.study import local_cluster, run_study
+
+    times: dict[str, list[float]] = {"python": [], "native": []}
+    with local_cluster(2, dashboard_address=":0") as cluster, tempfile.TemporaryDirectory() as d:
+        for loop in times:  # warm: the workers import, load the FMU and the loop library
+            run_study(_study_spec(16.0, 2, loop), Path(d, f"warm-{loop}"), scheduler=cluster)
+        for r in range(repeat):
+            for loop in times:
+                t0 = time.perf_counter()
+                summary = run_study(
+                    _study_spec(duration, points, loop), Path(d, f"{loop}-{r}"), scheduler=cluster
+                )
+                times[loop].append(time.perf_counter() - t0)
+                assert summary.complete and summary.failed == 0, summary.text()
+    return statistics.median(times["python"]), statistics.median(times["native"])
+
+
+def ssp_ratio(duration: float, repeat: int) -> tuple[float, float]:
+    """Median wall times [s] of the skyhook package's run: libcosim, the native loop."""
+    from fmu_carbody.system.run import run_libcosim, simulate_system
+    from fmu_carbody.system.ssp import write_ssp
+
+    times: dict[str, list[float]] = {"libcosim": [], "native": []}
+    with tempfile.TemporaryDirectory() as d:
+        package = write_ssp(Path(d, "ActiveRide.ssp"), duration_s=duration)
+        runs = {"libcosim": run_libcosim, "native": simulate_system}
+        for _ in range(repeat + 1):  # the first pass warms both
+            for label, run in runs.items():
+                t0 = time.perf_counter()
+                result = run(package)
+                times[label].append(time.perf_counter() - t0)
+                assert label != "native" or result.loop == "native"
+    return statistics.median(times["libcosim"][1:]), statistics.median(times["native"][1:])
+
+
+def _report_pipeline(args, med) -> bool:
     n = round(args.duration / H)
     native, python, bare, shared = med["native"], med["python"], med["bare"], med["shared"][0]
     print(
-        f"{args.duration:g} s at {H * 1e3:g} ms = {n} steps, {SPEED_KMH:g} km/h, "
-        f"median of {args.repeat}"
+        f"1. host pipeline: {args.duration:g} s at {H * 1e3:g} ms = {n} steps, "
+        f"{SPEED_KMH:g} km/h, median of {args.repeat}"
     )
     for label, (total, loop) in (
         ("native loop", native),
@@ -179,6 +228,10 @@ def main() -> int:
         f"remains: the shared {shared / bare[0]:.3f}x, FMU setup and loop "
         f"{(native[0] - shared) / bare[0]:.3f}x)"
     )
+    return ratio <= TARGET_PIPELINE
+
+
+def _report_loop(args, fmu: Path) -> bool:
     with tempfile.TemporaryDirectory(prefix="bench_native_loop_") as tmp:
         unzipdir = Path(tmp) / "fmu"
         with zipfile.ZipFile(fmu) as zf:
@@ -190,15 +243,60 @@ def main() -> int:
             rates["c_host"].append(c_host_rate(exe, unzipdir, args.steps))
     loop_rate, c_rate = (statistics.median(rates[k]) for k in ("loop", "c_host"))
     print(
-        f"  loop alone: native loop {loop_rate:,.0f} steps/s, examples/c_host {c_rate:,.0f} "
+        f"2. loop alone: native loop {loop_rate:,.0f} steps/s, examples/c_host {c_rate:,.0f} "
         f"steps/s ({args.steps} steps)"
     )
-    ok_loop = loop_rate / c_rate >= TARGET_LOOP
+    ok = loop_rate / c_rate >= TARGET_LOOP
+    print(f"target loop ≥ {TARGET_LOOP:g}x the C host: {loop_rate / c_rate:.2f}x -> {_verdict(ok)}")
+    return ok
+
+
+def _report_study(args) -> bool:
+    python, native = study_ratio(args.study_duration, args.points, args.repeat)
     print(
-        f"target loop ≥ {TARGET_LOOP:g}x the C host: {loop_rate / c_rate:.2f}x -> "
-        f"{_verdict(ok_loop)}"
+        f"3. study: {args.points} co-simulations of {args.study_duration:g} s on 2 workers: "
+        f"python loop {python:.2f} s, native loop {native:.2f} s"
     )
-    return 0 if ratio <= TARGET_PIPELINE and ok_loop else 1
+    ok = python / native >= TARGET_STUDY
+    print(
+        f"target study ≥ {TARGET_STUDY:g}x faster than the Python loop: {python / native:.2f}x "
+        f"-> {_verdict(ok)}"
+    )
+    return ok
+
+
+def _report_ssp(args) -> bool:
+    libcosim, native = ssp_ratio(args.ssp_duration, args.repeat)
+    print(
+        f"4. SSP package (skyhook) of {args.ssp_duration:g} s: libcosim {libcosim:.3f} s, "
+        f"native loop {native:.3f} s"
+    )
+    ok = libcosim / native >= TARGET_SSP
+    print(
+        f"target SSP ≥ {TARGET_SSP:g}x faster than libcosim: {libcosim / native:.1f}x -> "
+        f"{_verdict(ok)}"
+    )
+    return ok
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=200.0, help="simulated time [s]")
+    parser.add_argument("--steps", type=int, default=500_000, help="steps of the loop alone")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each (median taken)")
+    parser.add_argument("--study-duration", type=float, default=60.0, help="per point [s]")
+    parser.add_argument("--points", type=int, default=8, help="co-simulations of the study")
+    parser.add_argument("--ssp-duration", type=float, default=60.0, help="package run [s]")
+    args = parser.parse_args()
+    if not sys.platform.startswith("linux"):
+        raise SystemExit("bench_native_loop: the C host comparison is built for Linux here")
+    fmu = ensure_fmu(backend="native")
+    host_run(fmu, 20.0, "native")  # warm: imports, the loop library, caches
+    ok = [_report_pipeline(args, _pipelines(fmu, args.duration, args.repeat))]
+    ok.append(_report_loop(args, fmu))
+    ok.append(_report_study(args))
+    ok.append(_report_ssp(args))
+    return 0 if all(ok) else 1
 
 
 if __name__ == "__main__":

@@ -20,7 +20,11 @@ _RUNS = [
     ["bench_ride.py", "--skip-reproduce", "--repeat", "3"],
     ["bench_fmu.py", "--steps", "2000", "--host-steps", "20000"],
     ["bench_host.py", "--duration", "21", "--repeat", "1"],
-    ["bench_native_loop.py", "--duration", "21", "--steps", "20000", "--repeat", "1"],
+    [
+        "bench_native_loop.py",
+        *("--duration", "21", "--steps", "20000", "--repeat", "1"),
+        *("--study-duration", "16", "--points", "2", "--ssp-duration", "15"),
+    ],
     ["bench_claims.py", "--quick", "--repeat", "1", "--vehicle", "zhou2009_calibrated"],
     ["bench_study.py", "--quick"],
     ["bench_carbody.py", "--problems", "20", "--repeat", "1"],
@@ -50,3 +54,6 @@ def test_benchmark_runs(args, tmp_path, fmu_env, native_fmu2, native_fmu3, pytho
     # dies with a traceback before its verdict lines.
     assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
     assert "target" in proc.stdout, proc.stderr[-3000:]
+    if args[0] == "bench_native_loop.py":  # all four ratios of issue 20 in one run
+        for part in ("pipeline ≤", "loop ≥", "study ≥", "SSP ≥"):
+            assert f"target {part}" in proc.stdout, proc.stdout

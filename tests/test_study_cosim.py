@@ -89,3 +89,8 @@ def test_a_skyhook_study_task_runs_in_the_native_loop_with_the_undelayed_law(tmp
     for k, x in enumerate(POSITIONS):
         assert got[x, "sperling"] == ref.sperling(f"sensor.acc[{k + 1}]", "filter")
         assert got[x, "sperling_band"] == ref.sperling(f"sensor.acc[{k + 1}]", "band")
+    # cosim.loop = "python" runs the Python Skyhook in the Python loop: the same rows.
+    cosim = {"duration_s": 16.0, "step_s": 0.004, "controller": "skyhook", "loop": "python"}
+    python_rows = parse_spec({**SPEC, "cosim": cosim}).evaluator().cosimulate(point)
+    assert loops == ["native", "python"]
+    assert python_rows == rows

@@ -256,6 +256,7 @@ def test_cosim_spec(tmp_path):
         (_cosim(duration_s=5.0), r"cosim\.duration_s: 5 s is too short .* need at least 15\.4 s"),
         (_cosim(step_s=0.003, duration_s=20.0), r"whole number of steps"),
         (_cosim(controller="pid"), r"cosim\.controller: 'pid': choose none or skyhook"),
+        (_cosim(loop="fast"), r"cosim\.loop: 'fast': choose native or python"),
         (_cosim(gain=1e3), r"cosim\.gain: sets the skyhook controller"),
         (_cosim(controller="skyhook", gain=-1.0), r"skyhook gain must be finite and ≥ 0"),
         (

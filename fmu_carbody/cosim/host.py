@@ -765,18 +765,27 @@ def _binary(unzipdir: str | Path, md: Any) -> Path:
     return Path(unzipdir, "binaries", platform, name)
 
 
-def open_native(unzipdir: str | Path, md: Any, label: str, instance: str):
+def open_native(
+    unzipdir: str | Path,
+    md: Any,
+    label: str,
+    instance: str,
+    binary: Path | None = None,
+    resources: Path | None = None,
+):
     """The extracted FMU of model description ``md`` as a
     :class:`~fmu_carbody.cosim.native_loop.NativeFmu` of its FMI version, instantiated with
-    its resource location (FMI 2.0: the ``file:`` URI; FMI 3.0: the path, trailing separator)."""
+    its resource location (FMI 2.0: the ``file:`` URI; FMI 3.0: the path, trailing separator).
+    ``binary`` and ``resources``: where they were extracted, if not in ``unzipdir``'s tree."""
     import os
 
     from .native_loop import NativeFmu
 
-    resources = Path(unzipdir, "resources").resolve()
+    resources = Path(resources or Path(unzipdir, "resources")).resolve()
     version = 3 if md.fmiVersion == "3.0" else 2
     location = str(resources) + os.sep if version == 3 else resources.as_uri()
-    return NativeFmu(_binary(unzipdir, md), label, instance, md.guid, location, version)
+    binary = binary or _binary(unzipdir, md)
+    return NativeFmu(binary, label, instance, md.guid, location, version)
 
 
 def _native_session(md, unzipdir, path, values, arrays, refs, controller, progress, delay):

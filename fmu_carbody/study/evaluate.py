@@ -118,7 +118,8 @@ class PointEvaluator:
     fixed : dict
         Values of the non-vehicle settings that are not factors (speed_kmh, track, seed, ...).
     cosim : dict
-        ``duration_s``, ``step_s``, ``controller`` (and skyhook ``gain``, ``force_limit``).
+        ``duration_s``, ``step_s``, ``controller`` (and skyhook ``gain``, ``force_limit``),
+        optionally ``loop`` (``"native"``, the default, or ``"python"``).
     """
 
     kind: str
@@ -210,11 +211,13 @@ class PointEvaluator:
         _skip_native_teardown_at_exit()
         c = self.cosim
         controller = None
+        loop = c.get("loop", "native")
         if c.get("controller") == "skyhook":
             # The SkyhookController FMU stepped first (Gauss-Seidel): the undelayed law of
             # Skyhook, bit for bit, in the native loop (docs/design.md §7.7, §9.4).
-            law = Skyhook(c.get("gain", 40e3), c.get("force_limit", 10e3))
-            controller = ControllerFmu.skyhook(law)
+            controller = Skyhook(c.get("gain", 40e3), c.get("force_limit", 10e3))
+            if loop == "native":
+                controller = ControllerFmu.skyhook(controller)
         track = read_profile(inp["profile"]) if inp["profile"] else inp["track"]
         x = list(self.positions)
         sensors = (x + [x[-1]] * 3)[:3]
@@ -231,6 +234,7 @@ class PointEvaluator:
             sensors=sensors,
             progress=False,
             controller_delay_steps=None if controller is None else 0,
+            loop=loop,
         )
         methods = {"sperling": "filter", "sperling_band": "band"}
         values = np.empty((len(self.indices), len(x)))

@@ -89,7 +89,7 @@ _STUDY_KEYS = {
     "indices",
     "chunk_size",
 }
-_COSIM_KEYS = {"duration_s", "step_s", "controller", "gain", "force_limit"}
+_COSIM_KEYS = {"duration_s", "step_s", "controller", "gain", "force_limit", "loop"}
 _FACTOR_KEYS = {"values", "range", "count", "scale", "distribution", "mean", "std", "sigma"}
 _DISTRIBUTIONS = ("uniform", "loguniform", "normal", "lognormal")
 #: Default analytic points per task: ≈ 60 ms of batched work, ≫ Dask's ~1 ms task overhead.
@@ -381,6 +381,10 @@ def _parse_cosim(source: str, table: Any) -> dict[str, Any]:
     }
     if out["controller"] not in ("none", "skyhook"):
         raise _fail(source, "cosim.controller", f"{out['controller']!r}: choose none or skyhook")
+    if "loop" in table:  # the same bits either way (docs/design.md §7.7): native by default
+        if table["loop"] not in ("native", "python"):
+            raise _fail(source, "cosim.loop", f"{table['loop']!r}: choose native or python")
+        out["loop"] = table["loop"]
     for key in ("gain", "force_limit"):
         if key in table:
             if out["controller"] != "skyhook":

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import io
 import os
 import tempfile
 import time
@@ -39,27 +40,35 @@ def package_is_native(ssp_path: str | os.PathLike, info: SystemRun | None = None
     from ..fmu import fmu_backend
 
     info = read_ssp(ssp_path) if info is None else info
-    with zipfile.ZipFile(ssp_path) as zf, tempfile.TemporaryDirectory() as tmp:
-        for component, entry in info.fmus.items():
-            path = Path(tmp, f"{component}.fmu")
-            path.write_bytes(zf.read(entry))
-            if fmu_backend(path) != "native":
-                return False
-    return True
+    with zipfile.ZipFile(ssp_path) as zf:
+        return all(fmu_backend(io.BytesIO(zf.read(e))) == "native" for e in info.fmus.values())
 
 
 class _Component:
-    """One component's FMU: extracted, its model description, value references by name."""
+    """One component's FMU: its model description, value references by name, and the files
+    the native loop needs (this platform's binary, the resources) extracted under ``tmp``."""
 
     def __init__(self, zf: zipfile.ZipFile, info: SystemRun, name: str, tmp: Path) -> None:
         import fmpy
 
-        archive = tmp / f"{name}.fmu"
-        archive.write_bytes(zf.read(info.fmus[name]))
+        data = zf.read(info.fmus[name])
+        self.md = fmpy.read_model_description(io.BytesIO(data))
+        # Only the binary (flat, next to the others) and the resources: few files and folders
+        # to write and remove, a measurable part of a package's run (docs/design.md §7.7).
+        platform = fmpy.platform_tuple if self.md.fmiVersion == "3.0" else fmpy.platform
+        library = self.md.coSimulation.modelIdentifier + fmpy.sharedLibraryExtension
+        self.binary = tmp / f"{name}-{library}"
+        self.resources = tmp / name
+        self.resources.mkdir()
+        with zipfile.ZipFile(io.BytesIO(data)) as fmu:
+            self.binary.write_bytes(fmu.read(f"binaries/{platform}/{library}"))
+            for entry in fmu.namelist():
+                if entry.startswith("resources/") and not entry.endswith("/"):
+                    target = self.resources / entry[len("resources/") :]
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    target.write_bytes(fmu.read(entry))
         self.name = name
         self.label = f"{info.fmus[name]} ({name})"
-        self.md = fmpy.read_model_description(str(archive))
-        self.unzipdir = fmpy.extract(str(archive), str(tmp / name))
         self.vrs = {v.name: v.valueReference for v in self.md.modelVariables}
         entry = info.bindings.get(name)
         self.values = _ssv_values(zf, entry) if entry else {}
@@ -68,7 +77,7 @@ class _Component:
         """Instantiate it in the native loop and set its SSV parameter values."""
         from ..cosim.host import open_native
 
-        fmu = open_native(self.unzipdir, self.md, self.label, self.name)
+        fmu = open_native("", self.md, self.label, self.name, self.binary, self.resources)
         stack.callback(fmu.close)
         fmu.setup_experiment(0.0, stop)
         reals = {n: v for n, v in self.values.items() if isinstance(v, float)}
@@ -89,12 +98,14 @@ def run_native_system(
     outputs: Sequence[str] = DEFAULT_OUTPUTS,
     *,
     progress: bool | None = None,
+    info: SystemRun | None = None,
 ) -> SimulationResult:
     """Run the package, every FMU native, in the native loop (docs/design.md §7.7).
 
     Records the carbody ``outputs`` (and the controller's inputs), the track outputs as the
     wheelset inputs and the controller's outputs at every t_k as the forces (zero without a
-    controller). The result's ``loop`` is ``"native"``.
+    controller). The result's ``loop`` is ``"native"``. ``info``: the package's
+    :func:`~fmu_carbody.system.ssp.read_ssp`, if already read.
 
     Raises
     ------
@@ -105,7 +116,7 @@ def run_native_system(
         If an FMU cannot be loaded or returns a status worse than Warning (naming the FMU
         entry, its component, the call and the step).
     """
-    info = read_ssp(ssp_path)
+    info = read_ssp(ssp_path) if info is None else info
     if not package_is_native(ssp_path, info):
         raise ValueError(
             f"{ssp_path}: a component's FMU is a pythonfmu FMU; the native loop runs native "

@@ -288,7 +288,7 @@ def simulate_system(
     if system_loop(loop, ssp_path, info, controller_delay_steps) == "native":
         from .native import run_native_system
 
-        return run_native_system(ssp_path, outputs, progress=progress)
+        return run_native_system(ssp_path, outputs, progress=progress, info=info)
     controller = info.host_controller(trust_python_controller=trust_python_controller)
     with tempfile.TemporaryDirectory(prefix="fmu_carbody_system_") as tmp:
         fmu = Path(tmp) / COMPONENTS["carbody"]
