@@ -251,6 +251,20 @@ def _report_loop(args, fmu: Path) -> bool:
     return ok
 
 
+def point_times(duration: float, repeat: int) -> dict[str, float]:
+    """Median wall times [s] of one study point in this process: each loop, and the stages
+    both share (track synthesis, wheelset sampling, comfort)."""
+    times: dict[str, list[float]] = {"native": [], "python": [], "shared": []}
+    for _ in range(repeat):
+        for loop in ("native", "python"):
+            spec = _study_spec(duration, 1, loop)
+            t0 = time.perf_counter()
+            spec.evaluator().cosimulate(spec.points[0])
+            times[loop].append(time.perf_counter() - t0)
+        times["shared"].append(shared_run(duration))
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
 def _report_study(args) -> bool:
     python, native = study_ratio(args.study_duration, args.points, args.repeat)
     print(
@@ -258,9 +272,12 @@ def _report_study(args) -> bool:
         f"python loop {python:.2f} s, native loop {native:.2f} s"
     )
     ok = python / native >= TARGET_STUDY
+    point = point_times(args.study_duration, args.repeat)
     print(
         f"target study ≥ {TARGET_STUDY:g}x faster than the Python loop: {python / native:.2f}x "
-        f"-> {_verdict(ok)}"
+        f"-> {_verdict(ok)} (what remains: one point in this process takes "
+        f"{point['native']:.3f} s native, {point['python']:.3f} s python, of which the shared "
+        f"synthesis, sampling and comfort {point['shared']:.3f} s)"
     )
     return ok
 
