@@ -17,6 +17,22 @@ SPEC = {
 }
 
 
+def _direct(spec, point, simulate=simulate, **kwargs):
+    """The point's run through ``simulate`` called directly (16 s at 4 ms, the SPEC's)."""
+    inp = spec.resolve(point)
+    return simulate(
+        params=inp["params"],
+        speed_kmh=point["speed_kmh"],
+        duration_s=16.0,
+        step_s=0.004,
+        seed=point["seed"],
+        outputs=["sensor.acc[1]", "sensor.acc[2]"],
+        sensors=(12.25, 3.5, 3.5),
+        progress=False,
+        **kwargs,
+    )
+
+
 def test_cosim_study_in_workers_matches_simulate(tmp_path):
     spec = parse_spec(SPEC)
     assert len(spec.points) == 4
@@ -31,17 +47,7 @@ def test_cosim_study_in_workers_matches_simulate(tmp_path):
     }
     assert len(got) == 4 * 2 * 2
     for i, point in enumerate(spec.points):
-        inp = spec.resolve(point)
-        r = simulate(
-            params=inp["params"],
-            speed_kmh=point["speed_kmh"],
-            duration_s=16.0,
-            step_s=0.004,
-            seed=point["seed"],
-            outputs=["sensor.acc[1]", "sensor.acc[2]"],
-            sensors=(12.25, 3.5, 3.5),
-            progress=False,
-        )
+        r = _direct(spec, point)
         for k, x in enumerate(POSITIONS):
             out = f"sensor.acc[{k + 1}]"
             assert got[i, x, "sperling"] == r.sperling(out, "filter")
@@ -72,19 +78,7 @@ def test_a_skyhook_study_task_runs_in_the_native_loop_with_the_undelayed_law(tmp
     point = spec.points[0]
     rows = spec.evaluator().cosimulate(point)
     assert loops == ["native"], rows
-    inp = spec.resolve(point)
-    ref = real(
-        params=inp["params"],
-        speed_kmh=point["speed_kmh"],
-        duration_s=16.0,
-        step_s=0.004,
-        seed=point["seed"],
-        controller=Skyhook(40e3, 10e3),
-        outputs=["sensor.acc[1]", "sensor.acc[2]"],
-        sensors=(12.25, 3.5, 3.5),
-        progress=False,
-        loop="python",
-    )
+    ref = _direct(spec, point, real, controller=Skyhook(40e3, 10e3), loop="python")
     got = {(r["position_m"], r["index"]): r["value"] for r in rows}
     for k, x in enumerate(POSITIONS):
         assert got[x, "sperling"] == ref.sperling(f"sensor.acc[{k + 1}]", "filter")
