@@ -107,17 +107,39 @@ def test_the_package_loop_is_chosen_by_its_fmus_and_the_coupling(system_package,
         system_loop("native", python_package, python_info)
 
 
-@pytest.mark.slow
-def test_a_package_fmu_without_fmi_functions_is_named_by_entry_and_component(
-    system_package, fmu_cache, tmp_path
-):
-    """The track FMU's binary replaced by a library without FMI functions: NativeLoopError
-    naming the package entry, its component and the missing function; the process goes on."""
+def _with_track_binary(package, dest, binary: bytes | None):
+    """``package`` with its track FMU's binary for this platform replaced (None: removed)."""
     import io
     import zipfile
 
     import fmpy
 
+    entry, name = (
+        "resources/TrackIrregularity.fmu",
+        f"binaries/{fmpy.platform}/TrackIrregularity.so",
+    )
+    with zipfile.ZipFile(package) as zf:
+        inner = io.BytesIO()
+        with zipfile.ZipFile(io.BytesIO(zf.read(entry))) as src, zipfile.ZipFile(inner, "w") as out:
+            for item in src.infolist():
+                if item.filename != name:
+                    out.writestr(item, src.read(item.filename))
+                elif binary is not None:
+                    out.writestr(item, binary)
+        with zipfile.ZipFile(dest, "w") as out:
+            for item in zf.infolist():
+                data = inner.getvalue() if item.filename == entry else zf.read(item.filename)
+                out.writestr(item, data)
+    return dest
+
+
+@pytest.mark.slow
+def test_a_package_fmu_without_fmi_functions_is_named_by_entry_and_component(
+    system_package, fmu_cache, tmp_path
+):
+    """The track FMU's binary replaced by a library without FMI functions, or missing:
+    NativeLoopError naming the package entry, its component and what is wrong; the process
+    goes on."""
     from fmu_carbody.cosim.native_loop import NativeLoopError
 
     from .native_support import HOST_TARGET, build_cached
@@ -125,21 +147,12 @@ def test_a_package_fmu_without_fmi_functions_is_named_by_entry_and_component(
     source = tmp_path / "not_fmi.c"
     source.write_text("int not_an_fmu(void) { return 0; }\n")
     stub = build_cached(fmu_cache, "not_fmi.so", [source], HOST_TARGET, shared=True).read_bytes()
-    entry = "resources/TrackIrregularity.fmu"
-    with zipfile.ZipFile(system_package) as zf:
-        inner = io.BytesIO()
-        with zipfile.ZipFile(io.BytesIO(zf.read(entry))) as src, zipfile.ZipFile(inner, "w") as out:
-            for item in src.infolist():
-                data = src.read(item.filename)
-                if item.filename == f"binaries/{fmpy.platform}/TrackIrregularity.so":
-                    data = stub
-                out.writestr(item, data)
-        bad = tmp_path / "Bad.ssp"
-        with zipfile.ZipFile(bad, "w") as out:
-            for item in zf.infolist():
-                data = inner.getvalue() if item.filename == entry else zf.read(item.filename)
-                out.writestr(item, data)
+    bad = _with_track_binary(system_package, tmp_path / "Bad.ssp", stub)
     what = r"resources/TrackIrregularity\.fmu \(track\): .*exports no fmi2Instantiate"
     with pytest.raises(NativeLoopError, match=what):
         simulate_system(bad)
+    gone = _with_track_binary(system_package, tmp_path / "NoBinary.ssp", None)
+    what = r"\(track\): no binaries/.*/TrackIrregularity\.so: no binary for this platform"
+    with pytest.raises(NativeLoopError, match=what):
+        simulate_system(gone)
     assert simulate_system(system_package).loop == "native"  # the process lives on

@@ -25,7 +25,9 @@ from typing import Any
 import numpy as np
 
 from ..cosim.host import DEFAULT_OUTPUTS
+from ..cosim.native_loop import NativeLoopError
 from ..cosim.results import SimulationResult
+from .result import system_result
 from .ssp import FORCES, TRACK_OUTPUTS, SystemRun, parameter_values, read_ssp
 
 __all__ = ["package_is_native", "run_native_system"]
@@ -60,18 +62,21 @@ class _Component:
         self.binary = tmp / f"{name}-{library}"
         self.resources = tmp / name
         self.resources.mkdir()
+        self.label = f"{info.fmus[name]} ({name})"
         with zipfile.ZipFile(io.BytesIO(data)) as fmu:
-            self.binary.write_bytes(fmu.read(f"binaries/{platform}/{library}"))
+            entry = f"binaries/{platform}/{library}"
+            if entry not in fmu.namelist():
+                raise NativeLoopError(f"{self.label}: no {entry}: no binary for this platform")
+            self.binary.write_bytes(fmu.read(entry))
             for entry in fmu.namelist():
                 if entry.startswith("resources/") and not entry.endswith("/"):
                     target = self.resources / entry[len("resources/") :]
                     target.parent.mkdir(parents=True, exist_ok=True)
                     target.write_bytes(fmu.read(entry))
         self.name = name
-        self.label = f"{info.fmus[name]} ({name})"
         self.vrs = {v.name: v.valueReference for v in self.md.modelVariables}
         entry = info.bindings.get(name)
-        self.values = _ssv_values(zf, entry) if entry else {}
+        self.values = parameter_values(zf.read(entry), entry) if entry else {}
 
     def open(self, stack: contextlib.ExitStack, stop: float):
         """Instantiate it in the native loop and set its SSV parameter values."""
@@ -87,10 +92,6 @@ class _Component:
         if ints:
             fmu.set_integer([self.vrs[n] for n in ints], [int(v) for v in ints.values()])
         return fmu
-
-
-def _ssv_values(zf: zipfile.ZipFile, entry: str) -> dict[str, float | int]:
-    return parameter_values(zf.read(entry), entry)
 
 
 def run_native_system(
@@ -134,8 +135,6 @@ def run_native_system(
         started = time.perf_counter()
         _run(stack, parts, names, U, Y, t, info.step_s, progress)
         wall = time.perf_counter() - started
-    from .run import system_result
-
     recorded = {name: Y[:, i].copy() for i, name in enumerate(names)}
     z, dz = U[:, :4].copy(), U[:, 4:8].copy()
     source = f"native loop: {ssp_path}"

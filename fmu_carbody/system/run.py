@@ -30,52 +30,14 @@ import numpy as np
 
 from ..cosim.host import DEFAULT_OUTPUTS, simulate
 from ..cosim.results import SimulationResult
-from ..track import WheelsetInputs, get_spectrum
+from ..track import get_spectrum
+from .result import system_result
 from .ssp import COMPONENTS, FORCES, TRACK_OUTPUTS, read_ssp
 
-__all__ = ["run_fmpy_ssp", "run_libcosim", "simulate_system", "system_loop", "system_result"]
+__all__ = ["run_fmpy_ssp", "run_libcosim", "simulate_system", "system_loop"]
 
 #: What :func:`run_libcosim` records besides the requested carbody outputs.
 _FORCE_NAMES = FORCES
-
-
-def system_result(
-    info, time_s, outputs, z, dz, forces, source, wall, loop: str = "python"
-) -> SimulationResult:
-    """A package run as a :class:`SimulationResult`: the track outputs ``z``, ``dz`` as the
-    wheelset inputs, ``source`` as its FMU path, ``loop`` the loop that ran it."""
-    rate = np.vstack([dz[:-1], dz[-1:]]) if dz.shape[0] else dz
-    inputs = WheelsetInputs(
-        time=time_s,
-        z=z,
-        velocity=rate,
-        chord_slope=rate,
-        speed_kmh=info.speed_kmh,
-        offsets=tuple(
-            x - info.params.wheelset_positions[0] for x in info.params.wheelset_positions
-        ),
-        start=float(info.params.wheelset_positions[3] - info.params.wheelset_positions[0]),
-        source=source,
-    )
-    return SimulationResult(
-        time=time_s,
-        outputs=outputs,
-        inputs=inputs,
-        forces=forces,
-        params=info.params,
-        speed_kmh=info.speed_kmh,
-        duration_s=info.duration_s,
-        step_s=info.step_s,
-        track=info.spectrum or "measured profile",
-        spectrum=None if info.spectrum is None else get_spectrum(info.spectrum),
-        seed=info.seed if info.spectrum else None,
-        controller=None if info.controller is None else repr(info.controller),
-        sensors=info.sensors,
-        fmu_path=source,
-        wall_time_s=wall,
-        transient_override_s=info.transient_s,
-        loop=loop,
-    )
 
 
 def run_libcosim(
