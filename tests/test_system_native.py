@@ -38,7 +38,7 @@ def linear_ssp(fmu_cache, tmp_path_factory):
 
 
 def _agree(native, libcosim, python, outputs) -> None:
-    assert (native.loop, python.loop) == ("native", "python")
+    assert (native.loop, python.loop, libcosim.loop) == ("native", "python", "libcosim")
     for name in outputs:
         assert _rel(native.outputs[name], libcosim.outputs[name]) <= TOL, name
         assert _rel(native.outputs[name], python.outputs[name]) <= TOL, name

@@ -406,6 +406,7 @@ def test_fmpy_ssp_master_runs_the_package_and_agrees_after_its_start(libcosim_ru
     from fmu_carbody.system.run import run_fmpy_ssp
 
     fm = run_fmpy_ssp(package, outputs=RECORDED)
+    assert (fm.loop, libcosim_run.loop) == ("fmpy", "libcosim")  # the master that ran
     late = slice(15000, None)
     for name in RECORDED:
         assert _rel(fm.outputs[name][late], libcosim_run.outputs[name][late]) <= 1e-9, name

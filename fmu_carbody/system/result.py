@@ -13,10 +13,11 @@ __all__ = ["system_result"]
 
 
 def system_result(
-    info, time_s, outputs, z, dz, forces, source, wall, loop: str = "python"
+    info, time_s, outputs, z, dz, forces, source, wall, loop: str
 ) -> SimulationResult:
     """A package run as a :class:`SimulationResult`: the track outputs ``z``, ``dz`` as the
-    wheelset inputs, ``source`` as its FMU path, ``loop`` the loop that ran it."""
+    wheelset inputs, ``source`` as its FMU path, ``loop`` the loop or master that ran it
+    (``"native"``, ``"libcosim"``, ``"fmpy"``)."""
     rate = np.vstack([dz[:-1], dz[-1:]]) if dz.shape[0] else dz
     inputs = WheelsetInputs(
         time=time_s,

@@ -122,7 +122,8 @@ def run_libcosim(
         else np.zeros((n + 1, 2))
     )
     recorded = {name: series[("carbody", name)] for name in outputs}
-    return system_result(info, t, recorded, z, dz, forces, f"libcosim: {ssp_path}", wall)
+    source = f"libcosim: {ssp_path}"
+    return system_result(info, t, recorded, z, dz, forces, source, wall, "libcosim")
 
 
 def _libcosim_error() -> str:
@@ -207,7 +208,8 @@ def run_fmpy_ssp(
         else np.zeros((n + 1, 2))
     )
     recorded = {name: column(f"carbody.{name}") for name in outputs}
-    return system_result(info, t, recorded, z, dz, forces, f"fmpy simulate_ssp: {ssp_path}", wall)
+    source = f"fmpy simulate_ssp: {ssp_path}"
+    return system_result(info, t, recorded, z, dz, forces, source, wall, "fmpy")
 
 
 def simulate_system(
