@@ -50,10 +50,11 @@ def package(system_package):
 
 @pytest.fixture(scope="session")
 def host_active(package):
-    """The project's host: Python track and Skyhook, delayed one step."""
+    """The project's host: Python track and Skyhook, delayed one step (the Python loop; the
+    default for this package of native FMUs is the native loop, tests/test_system_native.py)."""
     from fmu_carbody.system.run import simulate_system
 
-    return simulate_system(package, outputs=RECORDED)
+    return simulate_system(package, outputs=RECORDED, loop="python")
 
 
 @pytest.fixture(scope="session")
@@ -405,6 +406,7 @@ def test_fmpy_ssp_master_runs_the_package_and_agrees_after_its_start(libcosim_ru
     from fmu_carbody.system.run import run_fmpy_ssp
 
     fm = run_fmpy_ssp(package, outputs=RECORDED)
+    assert (fm.loop, libcosim_run.loop) == ("fmpy", "libcosim")  # the master that ran
     late = slice(15000, None)
     for name in RECORDED:
         assert _rel(fm.outputs[name][late], libcosim_run.outputs[name][late]) <= 1e-9, name

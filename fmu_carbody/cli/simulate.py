@@ -18,7 +18,7 @@ from .options import (
     check_band_segment,
     progress,
 )
-from .runs import report_and_save, run_and_save, saved_in
+from .runs import LOOP_LABELS, report_and_save, run_and_save, saved_in
 
 __all__ = ["SYSTEM_SETS", "add_parser", "run"]
 
@@ -106,8 +106,12 @@ def _simulate_system(args: argparse.Namespace) -> int:
     print(f"System: {args.system} ({law})", flush=True)
     try:
         result = simulate_system(
-            args.system, progress=progress(args), trust_python_controller=args.trust_controller
+            args.system,
+            progress=progress(args),
+            trust_python_controller=args.trust_controller,
+            loop=args.loop,
         )
+        print(f"Loop: {result.loop} ({LOOP_LABELS[result.loop]})", flush=True)
         paths = report_and_save(result, args, segment, folder)
     except BaseException:
         if not existed:

@@ -72,7 +72,9 @@ __all__ = [
     "choose_loop",
     "fmu_parameter_values",
     "min_comfort_duration",
+    "open_native",
     "profile_period",
+    "run_native_blocks",
     "run_profile",
     "simulate",
 ]
@@ -336,8 +338,8 @@ def _track_inputs(
 
 
 def check_fmu(fmu_path: str | Path) -> Any:
-    """Check that ``fmu_path`` is a readable CarbodyVertical FMI 2.0 co-simulation FMU, native or
-    pythonfmu.
+    """Check that ``fmu_path`` is a readable CarbodyVertical FMI 2.0 or 3.0 co-simulation FMU,
+    native or pythonfmu.
 
     Cheap (reads the model description only): call it before a long preparation.
 
@@ -353,7 +355,7 @@ def check_fmu(fmu_path: str | Path) -> Any:
     ValueError
         Naming the file: not a zip archive, no ``modelDescription.xml``, an unreadable model
         description, not the co-simulation FMU of model identifier ``CarbodyVertical``, or
-        not FMI 2.0 (the host drives FMI 2.0 FMUs).
+        neither FMI 2.0 nor 3.0.
     """
     import zipfile
 
@@ -379,10 +381,10 @@ def check_fmu(fmu_path: str | Path) -> Any:
     if found != MODEL_IDENTIFIER:
         got = "no co-simulation interface" if found is None else f"model identifier {found!r}"
         raise ValueError(f"{what}: it has {got}")
-    if md.fmiVersion != "2.0":
+    if md.fmiVersion not in ("2.0", "3.0"):
         raise ValueError(
-            f"fmu_path = {str(path)!r}: an FMI {md.fmiVersion} FMU; the host runs FMI 2.0 "
-            "co-simulation FMUs (build one with fmi_version=2, the default)"
+            f"fmu_path = {str(path)!r}: an FMI {md.fmiVersion} FMU; the host runs FMI 2.0 and "
+            "3.0 co-simulation FMUs"
         )
     return md
 
@@ -445,6 +447,37 @@ def raw_fmi2_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
         real_io(("fmi2SetReal", dll)),
         do_step(("fmi2DoStep", dll)),
         real_io(("fmi2GetReal", dll)),
+    )
+
+
+def raw_fmi3_functions(dll: ctypes.CDLL) -> tuple[Callable, Callable, Callable]:
+    """fmi3SetFloat64, fmi3DoStep, fmi3GetFloat64 of a loaded FMI 3.0 binary with the
+    signatures of :func:`raw_fmi2_functions` (raw addresses; no event mode, no early return).
+
+    ``do_step`` returns fmi3Error (3) for a step that returned OK or Warning but asked to
+    terminate the simulation (terminateSimulation = true).
+    """
+    vp, sz = ctypes.c_void_p, ctypes.c_size_t
+    real_io = ctypes.CFUNCTYPE(ctypes.c_int, vp, vp, sz, vp, sz)
+    step = ctypes.CFUNCTYPE(
+        ctypes.c_int, vp, ctypes.c_double, ctypes.c_double, ctypes.c_bool, vp, vp, vp, vp
+    )
+    set64, get64 = real_io(("fmi3SetFloat64", dll)), real_io(("fmi3GetFloat64", dll))
+    do3 = step(("fmi3DoStep", dll))
+    flags, last = (ctypes.c_bool * 3)(), ctypes.c_double()
+    event, end, early = (
+        ctypes.addressof(flags) + i * ctypes.sizeof(ctypes.c_bool) for i in range(3)
+    )
+    p_last = ctypes.addressof(last)
+
+    def do_step(comp: int, t: float, h: float, no_prior: int) -> int:
+        status = do3(comp, t, h, bool(no_prior), event, end, early, p_last)
+        return 3 if status <= 1 and flags[1] else status
+
+    return (
+        lambda comp, vr, n, v: set64(comp, vr, n, v, n),
+        do_step,
+        lambda comp, vr, n, v: get64(comp, vr, n, v, n),
     )
 
 
@@ -518,7 +551,9 @@ def simulate(
         t_{k−d})`` (those of t_0 for k < d). 0 (the default for a callable): the controller
         sees the outputs of the step's start. 1 reproduces a fixed-step Jacobi master coupling
         the vehicle FMU with a sampled controller FMU (libcosim, an SSP package, the container
-        FMU: docs/design.md §9.4). A ControllerFmu has that coupling: None or 1 only.
+        FMU: docs/design.md §9.4). A ControllerFmu: None or 1 couples it so (Jacobi); 0 steps
+        it first (Gauss-Seidel, controller first: F_k = law(outputs at t_k), docs/design.md
+        §7.7).
     loop : {"native", "python"}, optional
         The co-simulation loop (docs/design.md §7.7): ``"native"`` runs it in C (the FMU's
         binary called directly, no Python per step; native FMUs with no controller or a
@@ -670,7 +705,8 @@ LOOPS = ("native", "python")
 
 
 def _check_controller(controller: object, delay: int | None) -> int:
-    """The controller's coupling delay d [steps] (checked); a ControllerFmu's is 1."""
+    """The controller's coupling delay d [steps] (checked); a ControllerFmu's is 1 (Jacobi)
+    or 0 (Gauss-Seidel, controller first)."""
     fmu_controller = isinstance(controller, ControllerFmu)
     if controller is not None and not fmu_controller and not callable(controller):
         raise ValueError(
@@ -681,10 +717,10 @@ def _check_controller(controller: object, delay: int | None) -> int:
         return 1 if fmu_controller else 0
     if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
         raise ValueError(f"controller_delay_steps = {delay!r}: must be a whole number of steps ≥ 0")
-    if fmu_controller and delay != 1:
+    if fmu_controller and delay not in (0, 1):
         raise ValueError(
             f"controller_delay_steps = {delay!r}: a ControllerFmu is coupled by a Jacobi "
-            "master, a one-step delay (leave it out, or 1)"
+            "master (1, the default: a one-step delay) or Gauss-Seidel, controller first (0)"
         )
     return delay
 
@@ -732,31 +768,43 @@ def _controller_label(controller: object, delay: int) -> str | None:
     if controller is None:
         return None
     if isinstance(controller, ControllerFmu):
+        if delay == 0:
+            return f"{controller!r}, Gauss-Seidel coupling (controller first, no delay)"
         return f"{controller!r}, Jacobi coupling (one-step delay)"
     return repr(controller) + (f", delayed {delay} step(s)" if delay else "")
 
 
 def _python_session(md, unzipdir, path, run: _Run) -> None:
-    """Instantiate and initialise the FMU through fmpy, run :func:`_loop`, terminate."""
+    """Instantiate and initialise the FMU through fmpy (FMU2Slave, or FMU3Slave for FMI 3.0),
+    run :func:`_loop`, terminate."""
     from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
 
     real_params, int_params, U, t, vr_in = run.real_params, run.int_params, run.U, run.t, run.vr_in
     vrs, _ = _value_references(md)
-    slave = FMU2Slave(
+    fmi3 = md.fmiVersion == "3.0"
+    slave = (FMU3Slave if fmi3 else FMU2Slave)(
         guid=md.guid,
         unzipDirectory=unzipdir,
         modelIdentifier=md.coSimulation.modelIdentifier,
         instanceName="fmu_carbody_host",
     )
+    set_real = slave.setFloat64 if fmi3 else slave.setReal
     slave.instantiate()
     try:
-        slave.setupExperiment(startTime=0.0, stopTime=float(t[-1]))
-        slave.setReal([vrs[n] for n in real_params], list(real_params.values()))
-        slave.setInteger([vrs[n] for n in int_params], list(int_params.values()))
-        slave.enterInitializationMode()
+        if not fmi3:
+            slave.setupExperiment(startTime=0.0, stopTime=float(t[-1]))
+        set_real([vrs[n] for n in real_params], list(real_params.values()))
+        (slave.setInt32 if fmi3 else slave.setInteger)(
+            [vrs[n] for n in int_params], list(int_params.values())
+        )
+        if fmi3:
+            slave.enterInitializationMode(startTime=0.0, stopTime=float(t[-1]))
+        else:
+            slave.enterInitializationMode()
         # The track under the wheelsets at t_0 (z_0, dz_0; forces 0): the FMU starts in
         # static equilibrium on it, and row 0 reads the outputs with these inputs.
-        slave.setReal(list(vr_in)[:8], U[0, :8].tolist())
+        set_real(list(vr_in)[:8], U[0, :8].tolist())
         slave.exitInitializationMode()
         _loop(slave, run)
         slave.terminate()
@@ -773,14 +821,31 @@ def _binary(unzipdir: str | Path, md: Any) -> Path:
     import fmpy
 
     name = md.coSimulation.modelIdentifier + fmpy.sharedLibraryExtension
-    return Path(unzipdir, "binaries", fmpy.platform, name)
+    platform = fmpy.platform_tuple if md.fmiVersion == "3.0" else fmpy.platform
+    return Path(unzipdir, "binaries", platform, name)
 
 
-def _open_native(unzipdir: str | Path, md: Any, label: str, instance: str):
+def open_native(
+    unzipdir: str | Path,
+    md: Any,
+    label: str,
+    instance: str,
+    binary: Path | None = None,
+    resources: Path | None = None,
+):
+    """The extracted FMU of model description ``md`` as a
+    :class:`~fmu_carbody.cosim.native_loop.NativeFmu` of its FMI version, instantiated with
+    its resource location (FMI 2.0: the ``file:`` URI; FMI 3.0: the path, trailing separator).
+    ``binary`` and ``resources``: where they were extracted, if not in ``unzipdir``'s tree."""
+    import os
+
     from .native_loop import NativeFmu
 
-    resources = Path(unzipdir, "resources").resolve().as_uri()
-    return NativeFmu(_binary(unzipdir, md), label, instance, md.guid, resources)
+    resources = Path(resources or Path(unzipdir, "resources")).resolve()
+    version = 3 if md.fmiVersion == "3.0" else 2
+    location = str(resources) + os.sep if version == 3 else resources.as_uri()
+    binary = binary or _binary(unzipdir, md)
+    return NativeFmu(binary, label, instance, md.guid, location, version)
 
 
 def _native_session(md, unzipdir, path, run: _Run) -> None:
@@ -792,7 +857,7 @@ def _native_session(md, unzipdir, path, run: _Run) -> None:
     U, Y, t, step_s, vr_in, vr_out = run.U, run.Y, run.t, run.step_s, run.vr_in, run.vr_out
     vrs, _ = _value_references(md)
     with contextlib.ExitStack() as stack:
-        vehicle = _open_native(unzipdir, md, path.name, "fmu_carbody_host")
+        vehicle = open_native(unzipdir, md, path.name, "fmu_carbody_host")
         stack.callback(vehicle.close)
         vehicle.setup_experiment(0.0, float(t[-1]))
         vehicle.set_real([vrs[n] for n in real_params], list(real_params.values()))
@@ -805,8 +870,8 @@ def _native_session(md, unzipdir, path, run: _Run) -> None:
         if controller is None:
             vehicle.set_real(list(vr_in), U[0])  # forces: zero throughout
         else:
-            coupling = _couple(stack, controller, run.names, Y[0], float(t[-1]))
-        _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, run.progress)
+            coupling = _couple(stack, controller, run.names, Y[0], float(t[-1]), run.delay == 0)
+        run_native_blocks(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, run.progress)
         vehicle.terminate()
         if coupling is not None:
             coupling.fmu.terminate()
@@ -814,7 +879,12 @@ def _native_session(md, unzipdir, path, run: _Run) -> None:
     U[n, 8:10] = U[n - 1, 8:10] if controller is not None else 0.0
 
 
-def _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress) -> None:
+def run_native_blocks(
+    vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress, source=None
+) -> None:
+    """Steps 0 … n − 1 in the native loop (:func:`~fmu_carbody.cosim.native_loop.run_blocks`)
+    under the host's progress bar and deferred Ctrl-C (docs/design.md §7.7): 8 inputs set per
+    step (10 with a ``coupling``); a ``source`` FMU gives the track inputs."""
     from tqdm import tqdm
 
     from .native_loop import run_blocks
@@ -844,12 +914,13 @@ def _native_steps(vehicle, coupling, U, Y, t, step_s, vr_in, vr_out, progress) -
                 n_set,
                 between,
                 _NATIVE_BLOCK,
+                source,
             )
 
 
-def _couple(stack, controller: ControllerFmu, names, y0, stop: float):
+def _couple(stack, controller: ControllerFmu, names, y0, stop: float, gauss_seidel: bool):
     """Open, parameterise and initialise the controller FMU on the outputs ``y0`` at t_0;
-    its Jacobi coupling to the vehicle (docs/design.md §9.4)."""
+    its Jacobi (or Gauss-Seidel) coupling to the vehicle (docs/design.md §9.4)."""
     import tempfile
 
     import fmpy
@@ -861,7 +932,7 @@ def _couple(stack, controller: ControllerFmu, names, y0, stop: float):
     vrs, _ = _value_references(md)
     unzipdir = stack.enter_context(tempfile.TemporaryDirectory(prefix="fmu_carbody_ctrl_"))
     fmpy.extract(str(fmu_path), unzipdir)
-    fmu = _open_native(unzipdir, md, fmu_path.name, "fmu_carbody_controller")
+    fmu = open_native(unzipdir, md, fmu_path.name, "fmu_carbody_controller")
     stack.callback(fmu.close)
     cols = [names.index(n) for n in controller.inputs]
     vr_in = [vrs[n] for n in controller.inputs]
@@ -870,7 +941,7 @@ def _couple(stack, controller: ControllerFmu, names, y0, stop: float):
     fmu.enter_initialization()
     fmu.set_real(vr_in, [float(y0[c]) for c in cols])
     fmu.exit_initialization()
-    return Coupling(fmu, vr_in, cols, [vrs[n] for n in controller.outputs])
+    return Coupling(fmu, vr_in, cols, [vrs[n] for n in controller.outputs], gauss_seidel)
 
 
 def _controller_description(fmu_path: Path, controller: ControllerFmu) -> Any:
@@ -882,9 +953,11 @@ def _controller_description(fmu_path: Path, controller: ControllerFmu) -> Any:
     if not fmu_path.is_file():
         raise FileNotFoundError(f"controller fmu_path = {str(fmu_path)!r}: no such FMU file")
     md = fmpy.read_model_description(str(fmu_path))
-    if md.fmiVersion != "2.0" or md.coSimulation is None or fmu_backend(fmu_path) != "native":
+    version_ok = md.fmiVersion in ("2.0", "3.0")
+    if not version_ok or md.coSimulation is None or fmu_backend(fmu_path) != "native":
         raise ValueError(
-            f"controller fmu_path = {str(fmu_path)!r}: must be a native FMI 2.0 co-simulation FMU"
+            f"controller fmu_path = {str(fmu_path)!r}: must be a native FMI 2.0 or 3.0 "
+            "co-simulation FMU"
         )
     causality = {v.name: v.causality for v in md.modelVariables}
     wanted = [(n, "parameter") for n in controller.parameters]
@@ -967,7 +1040,9 @@ def _loop(slave, run: _Run) -> None:
 
     U, Y, t, h, vr_in, vr_out = run.U, run.Y, run.t, run.step_s, run.vr_in, run.vr_out
     names, controller, progress, delay = run.names, run.controller, run.progress, run.delay
-    set_real, do_step, get_real = raw_fmi2_functions(slave.dll)
+    fmi3 = type(slave).__name__ == "FMU3Slave"
+    set_real, do_step, get_real = (raw_fmi3_functions if fmi3 else raw_fmi2_functions)(slave.dll)
+    prefix = "fmi3" if fmi3 else "fmi2"
     comp = slave.component
     n_out = len(names)
     u0, urow = U.ctypes.data, U.strides[0]
@@ -980,7 +1055,7 @@ def _loop(slave, run: _Run) -> None:
             if interrupt.requested:  # the FMU's Python code was hit by a (second) Ctrl-C
                 raise KeyboardInterrupt
             label = _FMI2_STATUS[status] if status < len(_FMI2_STATUS) else str(status)
-            raise RuntimeError(f"{what} returned fmi2{label} at t = {t[k]:.6g} s (step {k})")
+            raise RuntimeError(f"{what} returned {prefix}{label} at t = {t[k]:.6g} s (step {k})")
 
     interrupt = _DeferredInterrupt()  # active in the stepping loop only
     check(get_real(comp, p_out, n_out, y0), "fmi2GetReal", 0)
@@ -1004,9 +1079,9 @@ def _loop(slave, run: _Run) -> None:
                 s1 = set_real(comp, p_in, n_set, u0 + k * urow)
                 s2 = do_step(comp, times[k], h, 1)
                 s3 = get_real(comp, p_out, n_out, y0 + (k + 1) * yrow)
-                if (s1 | s2 | s3) > 1:  # any status worse than fmi2Warning
-                    check(s1, "fmi2SetReal", k)
-                    check(s2, "fmi2DoStep", k)
-                    check(s3, "fmi2GetReal", k + 1)
+                if (s1 | s2 | s3) > 1:  # any status worse than Warning
+                    check(s1, "fmi3SetFloat64" if fmi3 else "fmi2SetReal", k)
+                    check(s2, f"{prefix}DoStep", k)
+                    check(s3, "fmi3GetFloat64" if fmi3 else "fmi2GetReal", k + 1)
             bar.update(stop - start)
     U[n, 8:10] = U[n - 1, 8:10] if controller is not None else 0.0

@@ -118,7 +118,8 @@ class PointEvaluator:
     fixed : dict
         Values of the non-vehicle settings that are not factors (speed_kmh, track, seed, ...).
     cosim : dict
-        ``duration_s``, ``step_s``, ``controller`` (and skyhook ``gain``, ``force_limit``).
+        ``duration_s``, ``step_s``, ``controller`` (and skyhook ``gain``, ``force_limit``),
+        optionally ``loop`` (``"native"``, the default, or ``"python"``).
     """
 
     kind: str
@@ -195,22 +196,28 @@ class PointEvaluator:
     # ------------------------------------------------------------------ cosim
     def cosimulate(self, point: Mapping[str, Any]) -> list[dict] | PointFailure:
         """Rows of one co-simulation point (an FMU run through
-        :func:`fmu_carbody.cosim.host.simulate` with its default FMU)."""
+        :func:`fmu_carbody.cosim.host.simulate` with its default FMU, in the native loop;
+        docs/design.md §7.7)."""
         try:
             return self._rows(self._cosim_values(self.resolve(point)))
         except Exception as exc:  # recorded with the point
             return PointFailure.of(exc)
 
     def _cosim_values(self, inp: dict) -> np.ndarray:
-        from ..cosim.control import Skyhook
+        from ..cosim.control import ControllerFmu, Skyhook
         from ..cosim.host import simulate
         from ..track import read_profile
 
         _skip_native_teardown_at_exit()
         c = self.cosim
         controller = None
+        loop = c.get("loop", "native")
         if c.get("controller") == "skyhook":
+            # The SkyhookController FMU stepped first (Gauss-Seidel): the undelayed law of
+            # Skyhook, bit for bit, in the native loop (docs/design.md §7.7, §9.4).
             controller = Skyhook(c.get("gain", 40e3), c.get("force_limit", 10e3))
+            if loop == "native":
+                controller = ControllerFmu.skyhook(controller)
         track = read_profile(inp["profile"]) if inp["profile"] else inp["track"]
         x = list(self.positions)
         sensors = (x + [x[-1]] * 3)[:3]
@@ -226,6 +233,8 @@ class PointEvaluator:
             outputs=outputs,
             sensors=sensors,
             progress=False,
+            controller_delay_steps=None if controller is None else 0,
+            loop=loop,
         )
         methods = {"sperling": "filter", "sperling_band": "band"}
         values = np.empty((len(self.indices), len(x)))
