@@ -812,36 +812,101 @@ def _vehicle(
     return params, tuple(f * carbody.length for f in fractions)
 
 
-def read_ssp(path: str | os.PathLike) -> SystemRun:
-    """The run a package describes (its SSV values and default experiment), for the host.
+@dataclass(frozen=True)
+class _Archive:
+    """What :func:`read_ssp` takes from a package's archive (:func:`_read_archive`), checked.
 
-    The components, their FMUs and their SSV files are those SystemStructure.ssd declares
-    (docs/design.md §9.3): a track and a carbody, optionally a controller, each with one
-    ParameterBinding; the connections those of :func:`connections`. Nothing in the package
-    is unpickled, imported or run: a Python controller is returned as a
-    :class:`PickledController` (docs/design.md §9.3).
-
-    Raises
-    ------
-    ValueError
-        Naming the file, the entry and the problem: not a zip, no or an invalid
-        SystemStructure.ssd, an unknown component, connections other than the system's, a
-        declared FMU or SSV file missing, an FMU or SSV file of no component, an unknown
-        spectrum code, invalid vehicle parameters, or track geometry that differs from the
-        carbody's.
+    Attributes
+    ----------
+    root : Element
+        SystemStructure.ssd, validated against SSP 1.0.
+    fmus, bindings : dict of str
+        Component → its FMU and its SSV file (as :func:`_structure` reads them).
+    carried : bytes or None
+        The carbody FMU's ``resources/carbody.bin`` (a carbody build).
+    controller_inputs : tuple of str
+        The controller FMU's inputs (empty without a controller component).
+    pickle, table : bytes or None
+        The controller FMU's pickled Python controller and its LinearController table.
+    ssv : dict
+        Component → its SSV values (:func:`ssv_values`).
+    csv : bytes or None
+        The measured profile: the package's or the track FMU's ``resources/profile.csv``.
     """
-    path = Path(path)
+
+    root: Element
+    fmus: dict[str, str]
+    bindings: dict[str, str]
+    carried: bytes | None
+    controller_inputs: tuple[str, ...]
+    pickle: bytes | None
+    table: bytes | None
+    ssv: dict[str, dict[str, float | int]]
+    csv: bytes | None
+
+
+@dataclass(frozen=True)
+class _TrackRun:
+    """The track run of a package (:func:`_track_run`): the spectrum's name (None for the
+    measured profile), V [km/h], the profile, L_p [m] and t_d [s] of a synthesis."""
+
+    spectrum: str | None
+    speed_kmh: float
+    profile: TrackProfile | None
+    period_m: float | None
+    transient_s: float | None
+
+
+def _read_ssd(zf: zipfile.ZipFile, names: set[str], path: Path) -> Element:
+    """SystemStructure.ssd of the archive, validated against SSP 1.0."""
+    if "SystemStructure.ssd" not in names:
+        raise ValueError(f"{path}: not an SSP archive (no SystemStructure.ssd)")
+    ssd = zf.read("SystemStructure.ssd")
+    try:
+        validate_ssd(ssd)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return fromstring(ssd)
+
+
+def _controller_entries(
+    zf: zipfile.ZipFile, fmus: Mapping[str, str], path: Path
+) -> tuple[tuple[str, ...], bytes | None, bytes | None]:
+    """The controller FMU's inputs, pickle and LinearController table (none without one)."""
+    controller_inputs: tuple[str, ...] = ()
+    blob = table = None
+    if "controller" in fmus:
+        controller_fmu = zf.read(fmus["controller"])
+        controller_inputs = _fmu_inputs(controller_fmu)
+        with zipfile.ZipFile(io.BytesIO(controller_fmu)) as inner:
+            if CONTROLLER_PICKLE in inner.namelist():
+                blob = inner.read(CONTROLLER_PICKLE)
+            if LINEAR_TABLE in inner.namelist():
+                table = inner.read(LINEAR_TABLE)
+        if not controller_inputs:
+            raise ValueError(
+                f"{path}: {fmus['controller']}: the controller component's FMU has no "
+                "inputs (a controller reads carbody outputs)"
+            )
+    return controller_inputs, blob, table
+
+
+def _profile_csv(zf: zipfile.ZipFile, names: set[str], track_fmu: str) -> bytes | None:
+    """The measured profile: the package's ``resources/profile.csv``, else the track FMU's."""
+    entry = f"resources/{PROFILE_CSV}"
+    if entry in names:
+        return zf.read(entry)
+    with zipfile.ZipFile(io.BytesIO(zf.read(track_fmu))) as inner:
+        return inner.read(entry) if entry in inner.namelist() else None
+
+
+def _read_archive(path: Path) -> _Archive:
+    """Read and check the archive: its SSD, the components' FMUs and SSV files (declared,
+    present, no stray ones), the connections, the controller's entries and the profile."""
     try:
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())
-            if "SystemStructure.ssd" not in names:
-                raise ValueError(f"{path}: not an SSP archive (no SystemStructure.ssd)")
-            ssd = zf.read("SystemStructure.ssd")
-            try:
-                validate_ssd(ssd)
-            except ValueError as exc:
-                raise ValueError(f"{path}: {exc}") from None
-            root = fromstring(ssd)
+            root = _read_ssd(zf, names, path)
             fmus, bindings, got = _structure(root, f"{path}: SystemStructure.ssd")
             for c in fmus:
                 for entry, what in ((fmus[c], "FMU"), (bindings[c], "SSV file")):
@@ -853,21 +918,7 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
             for c, entry in fmus.items():
                 _check_fmu(zf.read(entry), f"{path}: {entry}", c)
             carried = _carried_carbody(zf.read(fmus["carbody"]))
-            controller_inputs: tuple[str, ...] = ()
-            blob = table = None
-            if "controller" in fmus:
-                controller_fmu = zf.read(fmus["controller"])
-                controller_inputs = _fmu_inputs(controller_fmu)
-                with zipfile.ZipFile(io.BytesIO(controller_fmu)) as inner:
-                    if CONTROLLER_PICKLE in inner.namelist():
-                        blob = inner.read(CONTROLLER_PICKLE)
-                    if LINEAR_TABLE in inner.namelist():
-                        table = inner.read(LINEAR_TABLE)
-                if not controller_inputs:
-                    raise ValueError(
-                        f"{path}: {fmus['controller']}: the controller component's FMU has no "
-                        "inputs (a controller reads carbody outputs)"
-                    )
+            controller_inputs, blob, table = _controller_entries(zf, fmus, path)
             _check_connections(got, controller_inputs, fmus, f"{path}: SystemStructure.ssd")
             used = set(fmus.values()) | set(bindings.values())
             for entry in sorted(names - used):
@@ -877,15 +928,14 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
                         f"(components: {', '.join(f'{c} = {fmus[c]}' for c in fmus)})"
                     )
             ssv = {c: ssv_values(zf.read(bindings[c]), f"{path}: {bindings[c]}") for c in fmus}
-            csv = (
-                zf.read(f"resources/{PROFILE_CSV}") if f"resources/{PROFILE_CSV}" in names else None
-            )
-            if csv is None:
-                with zipfile.ZipFile(io.BytesIO(zf.read(fmus["track"]))) as inner:
-                    if f"resources/{PROFILE_CSV}" in inner.namelist():
-                        csv = inner.read(f"resources/{PROFILE_CSV}")
+            csv = _profile_csv(zf, names, fmus["track"])
     except zipfile.BadZipFile:
         raise ValueError(f"{path}: not an SSP archive (not a zip file)") from None
+    return _Archive(root, fmus, bindings, carried, controller_inputs, blob, table, ssv, csv)
+
+
+def _duration(root: Element, path: Path) -> float:
+    """T = stopTime − startTime [s] of the SSD's DefaultExperiment (finite, positive)."""
     exp = root.find(_q("ssd", "DefaultExperiment"))
     if exp is None or exp.get("stopTime") is None:
         raise ValueError(f"{path}: SystemStructure.ssd has no DefaultExperiment stopTime")
@@ -907,10 +957,12 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
             f"{path}: SystemStructure.ssd: DefaultExperiment stopTime = {times['stopTime']!r}: "
             f"must be after startTime = {times['startTime']!r} s"
         )
+    return duration
+
+
+def _step(root: Element, t: Mapping[str, float | int], track_ssv: str, path: Path) -> float:
+    """h [s]: the OSP annotation's baseStepSize, which must be track.step; else track.step."""
     step_el = root.find(f".//{_q('osp', 'FixedStepAlgorithm')}")
-    t = ssv["track"]
-    where = f"{path}: {bindings['track']}"
-    _check_track_values(t, where)
     track_step = float(t.get("track.step", _TRACK_DEFAULTS["track.step"]))
     step = track_step
     if step_el is not None:
@@ -926,12 +978,14 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
         if not math.isclose(step, track_step, rel_tol=1e-12, abs_tol=0.0):
             raise ValueError(
                 f"{path}: SystemStructure.ssd's step baseStepSize = {step!r} s differs from "
-                f"track.step = {track_step!r} s in {bindings['track']}: the track's chord slope "
+                f"track.step = {track_step!r} s in {track_ssv}: the track's chord slope "
                 "track.dz is over track.step, so both must be the master's step"
             )
-    params, sensors = _vehicle(
-        ssv["carbody"], carried, f"{path}: {bindings['carbody']}", f"{path}: {fmus['carbody']}"
-    )
+    return step
+
+
+def _check_geometry(t: Mapping[str, float | int], params: VehicleParameters, path: Path) -> None:
+    """The track's bogie geometry, where its SSV sets it, must be the carbody's."""
     for key, value in (
         ("bogie.half_spacing", params.bogie_half_spacing),
         ("bogie.half_wheelbase", params.half_wheelbase),
@@ -940,10 +994,23 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
             raise ValueError(
                 f"{path}: the track's {key} = {t[key]!r} differs from the carbody's {value!r}"
             )
+
+
+def _track_run(
+    archive: _Archive,
+    params: VehicleParameters,
+    duration: float,
+    step: float,
+    path: Path,
+) -> _TrackRun:
+    """The track run: the spectrum code, V, the run's check, and the measured profile or
+    the period and transient of a synthesis (docs/design.md §3.3, §6.8)."""
+    t = archive.ssv["track"]
+    where = f"{path}: {archive.bindings['track']}"
     code = int(t.get("track.spectrum", 1))
     names_by_code = {v: k for k, v in _track.SPECTRUM_CODES.items()}
     if code != _track.MEASURED_CODE and code not in names_by_code:
-        raise ValueError(f"{path}: {bindings['track']}: track.spectrum = {code}: unknown code")
+        raise ValueError(f"{where}: track.spectrum = {code}: unknown code")
     speed = float(t.get("vehicle.speed", _TRACK_DEFAULTS["vehicle.speed"]))
     try:
         check_run(params, speed, duration, step)
@@ -956,12 +1023,12 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
     period = None
     transient = None
     if code == _track.MEASURED_CODE:
-        if csv is None:
+        if archive.csv is None:
             raise ValueError(
                 f"{path}: track.spectrum = 0 (measured profile), but the track FMU carries no "
                 f"resources/{PROFILE_CSV}"
             )
-        profile = read_profile_resource(csv, f"{path}: measured profile")
+        profile = read_profile_resource(archive.csv, f"{path}: measured profile")
         try:
             check_run(params, speed, duration, step, profile)
         except ValueError as exc:
@@ -975,40 +1042,89 @@ def read_ssp(path: str | os.PathLike) -> SystemRun:
                 f"vehicle.speed = {speed!r} km/h ({period / (speed / 3.6):.6g} s), must fit in "
                 f"the run's {duration!r} s (DefaultExperiment)"
             )
+    return _TrackRun(names_by_code.get(code), speed, profile, period, transient)
+
+
+def _controller_law(
+    archive: _Archive, step: float, path: Path
+) -> Skyhook | DiscreteRealisation | PickledController | None:
+    """The controller component's law: a LinearController's realisation (at the package's
+    step), a pickled Python controller (not loaded), a Skyhook, or None (passive)."""
+    fmus, bindings = archive.fmus, archive.bindings
     controller: Skyhook | DiscreteRealisation | PickledController | None = None
-    if table is not None:
-        controller = _realisation(table, controller_inputs, f"{path}: {fmus['controller']}")
+    if archive.table is not None:
+        controller = _realisation(
+            archive.table, archive.controller_inputs, f"{path}: {fmus['controller']}"
+        )
         if not math.isclose(controller.step_s, step, rel_tol=1e-12, abs_tol=0.0):
             raise ValueError(
                 f"{path}: {fmus['controller']}: the controller's step {controller.step_s!r} s "
                 f"is not the package's step {step!r} s"
             )
-    elif blob is not None:
+    elif archive.pickle is not None:
         # An exported Python controller (cosim/export.py): kept pickled, never loaded here —
         # unpickling runs the package's code (docs/design.md §9.3).
-        controller = PickledController(str(path), fmus["controller"], _pickle_globals(blob), blob)
-    elif "controller" in ssv:
-        c = ssv["controller"]
+        controller = PickledController(
+            str(path), fmus["controller"], _pickle_globals(archive.pickle), archive.pickle
+        )
+    elif "controller" in archive.ssv:
+        c = archive.ssv["controller"]
         try:
             controller = Skyhook(
                 float(c.get("skyhook.gain", 40e3)), float(c.get("skyhook.force_limit", 10e3))
             )
         except ValueError as exc:  # Skyhook names its field: gain or force_limit
             raise ValueError(f"{path}: {bindings['controller']}: skyhook.{exc}") from None
+    return controller
+
+
+def read_ssp(path: str | os.PathLike) -> SystemRun:
+    """The run a package describes (its SSV values and default experiment), for the host.
+
+    The components, their FMUs and their SSV files are those SystemStructure.ssd declares
+    (docs/design.md §9.3): a track and a carbody, optionally a controller, each with one
+    ParameterBinding; the connections those of :func:`connections`. Nothing in the package
+    is unpickled, imported or run: a Python controller is returned as a
+    :class:`PickledController` (docs/design.md §9.3).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the entry and the problem: not a zip, no or an invalid
+        SystemStructure.ssd, an unknown component, connections other than the system's, a
+        declared FMU or SSV file missing, an FMU or SSV file of no component, an unknown
+        spectrum code, invalid vehicle parameters, or track geometry that differs from the
+        carbody's.
+    """
+    path = Path(path)
+    archive = _read_archive(path)
+    duration = _duration(archive.root, path)
+    t = archive.ssv["track"]
+    _check_track_values(t, f"{path}: {archive.bindings['track']}")
+    step = _step(archive.root, t, archive.bindings["track"], path)
+    params, sensors = _vehicle(
+        archive.ssv["carbody"],
+        archive.carried,
+        f"{path}: {archive.bindings['carbody']}",
+        f"{path}: {archive.fmus['carbody']}",
+    )
+    _check_geometry(t, params, path)
+    run = _track_run(archive, params, duration, step, path)
+    controller = _controller_law(archive, step, path)
     return SystemRun(
         params=params,
         sensors=tuple(sensors),  # type: ignore[arg-type]
-        speed_kmh=speed,
+        speed_kmh=run.speed_kmh,
         duration_s=duration,
         step_s=step,
-        spectrum=names_by_code.get(code),
+        spectrum=run.spectrum,
         seed=int(t.get("track.seed", 0)),
-        period_m=period,
+        period_m=run.period_m,
         max_frequency_hz=float(t.get("track.max_frequency", DEFAULT_MAX_FREQUENCY_HZ)),
-        profile=profile,
+        profile=run.profile,
         controller=controller,
-        transient_s=transient,
-        controller_inputs=controller_inputs,
-        fmus=fmus,
-        bindings=bindings,
+        transient_s=run.transient_s,
+        controller_inputs=archive.controller_inputs,
+        fmus=archive.fmus,
+        bindings=archive.bindings,
     )
