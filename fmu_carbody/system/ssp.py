@@ -448,6 +448,98 @@ RECORDED = (
 )
 
 
+@dataclass(frozen=True)
+class _ControllerChoice:
+    """The controller component :func:`write_ssp` packages (:func:`_choose_controller`).
+
+    Attributes
+    ----------
+    law : Skyhook, callable or None
+        The Skyhook law, a Python controller, or None (passive, or a LinearController).
+    linear : object or None
+        The LinearController FMU's spec (:func:`~.fmus.linear_spec`), else None.
+    """
+
+    law: Controller | None
+    linear: object | None
+
+    @property
+    def native(self) -> bool:
+        """True unless the law is a Python controller (exported with pythonfmu)."""
+        return self.law is None or isinstance(self.law, Skyhook)
+
+    @property
+    def present(self) -> bool:
+        """True unless the system is passive (two components)."""
+        return self.law is not None or self.linear is not None
+
+
+def _track_argument(
+    track: str | TrackProfile | os.PathLike, profile_units: str | None
+) -> str | TrackProfile:
+    """The spectrum name, or the measured profile (a file read with ``profile_units``)."""
+    if isinstance(track, (str, os.PathLike)) and not isinstance(track, str):
+        track = Path(track)
+    if isinstance(track, Path):
+        from ..track import read_profile
+
+        track = read_profile(track, units=profile_units)
+    elif profile_units is not None:
+        raise ValueError(f"profile_units = {profile_units!r}: given without a profile file")
+    return track
+
+
+def _choose_controller(controller, step_s: float) -> _ControllerChoice:
+    """The controller argument of :func:`write_ssp` as a component, refusing other values."""
+    from ..fmu.native import controller as _controller
+
+    linear = _linear_controller_spec(controller, step_s)
+    if linear is not None:
+        controller = None
+    if controller == "skyhook":
+        controller = Skyhook(_controller.DEFAULT_GAIN, _controller.DEFAULT_FORCE_LIMIT)
+    if isinstance(controller, str) or (controller is not None and not callable(controller)):
+        raise ValueError(
+            f"controller = {controller!r}: give a Skyhook (the native SkyhookController), "
+            "'skyhook', None, or a Python controller (t, outputs) -> (F1, F2), which is "
+            "exported with fmu_carbody.cosim.export_controller"
+        )
+    return _ControllerChoice(controller, linear)
+
+
+def _controller_fmu(
+    choice: _ControllerChoice, cache_root: str | os.PathLike | None
+) -> tuple[bytes, str, tuple[str, ...]] | None:
+    """The controller component's FMU, its file name and its inputs; None when passive."""
+    if choice.linear is not None:
+        linear = choice.linear
+        data = Path(package.ensure(linear, 2, cache_root)).read_bytes()
+        inputs = tuple(v.name for v in linear.variables() if v.causality == "input")
+        return data, f"{_linear.MODEL_IDENTIFIER}.fmu", inputs
+    if choice.law is not None and choice.native:
+        data = Path(ensure_skyhook_fmu(2, cache_root)).read_bytes()
+        return data, COMPONENTS["controller"], VELOCITIES
+    if choice.law is not None:
+        from ..cosim.export import export_controller
+
+        with tempfile.TemporaryDirectory(prefix="fmu_carbody_ssp_") as tmp:
+            exported = export_controller(choice.law, tmp, name=PYTHON_CONTROLLER)
+            data = Path(exported).read_bytes()
+        return data, f"{PYTHON_CONTROLLER}.fmu", _fmu_inputs(data)
+    return None
+
+
+def _law_text(choice: _ControllerChoice) -> str:
+    """The controller in the package's description."""
+    if choice.linear is not None:
+        return choice.linear.description.split(";")[0]
+    if choice.law is None:
+        return "passive"
+    if choice.native:
+        return f"skyhook c = {choice.law.gain:g} N s/m, F_max = {choice.law.force_limit:g} N"
+    return f"Python controller {choice.law!r}"
+
+
 def write_ssp(
     out: str | os.PathLike = "dist/ActiveRide.ssp",
     *,
@@ -493,30 +585,10 @@ def write_ssp(
         Naming a bad argument (the checks of :func:`~fmu_carbody.cosim.host.check_run`, the
         track FMU's, the controller's, and export_controller's for a Python controller).
     """
-    from ..fmu.native import controller as _controller
-
     params = VehicleParameters() if params is None else params
-    if isinstance(track, (str, os.PathLike)) and not isinstance(track, str):
-        track = Path(track)
-    if isinstance(track, Path):
-        from ..track import read_profile
-
-        track = read_profile(track, units=profile_units)
-    elif profile_units is not None:
-        raise ValueError(f"profile_units = {profile_units!r}: given without a profile file")
+    track = _track_argument(track, profile_units)
     check_run(params, speed_kmh, duration_s, step_s, track)
-    linear = _linear_controller_spec(controller, step_s)
-    if linear is not None:
-        controller = None
-    if controller == "skyhook":
-        controller = Skyhook(_controller.DEFAULT_GAIN, _controller.DEFAULT_FORCE_LIMIT)
-    if isinstance(controller, str) or (controller is not None and not callable(controller)):
-        raise ValueError(
-            f"controller = {controller!r}: give a Skyhook (the native SkyhookController), "
-            "'skyhook', None, or a Python controller (t, outputs) -> (F1, F2), which is "
-            "exported with fmu_carbody.cosim.export_controller"
-        )
-    native = controller is None or isinstance(controller, Skyhook)
+    choice = _choose_controller(controller, step_s)
     values = {
         "track": track_parameters(
             params,
@@ -530,8 +602,9 @@ def write_ssp(
         ),
         "carbody": carbody_parameters(params, sensors),
     }
-    if controller is not None or linear is not None:
-        values["controller"] = skyhook_parameters(controller) if controller and native else {}
+    if choice.present:
+        law = choice.law
+        values["controller"] = skyhook_parameters(law) if law and choice.native else {}
     profile = track if isinstance(track, TrackProfile) else None
     fmus = {
         "track": Path(ensure_track_fmu(2, cache_root, profile=profile)).read_bytes(),
@@ -540,36 +613,16 @@ def write_ssp(
     }
     sources = dict(COMPONENTS)
     controller_inputs: tuple[str, ...] = ()
-    if linear is not None:
-        fmus["controller"] = Path(package.ensure(linear, 2, cache_root)).read_bytes()
-        sources["controller"] = f"{_linear.MODEL_IDENTIFIER}.fmu"
-        controller_inputs = tuple(v.name for v in linear.variables() if v.causality == "input")
-    elif controller is not None and native:
-        fmus["controller"] = Path(ensure_skyhook_fmu(2, cache_root)).read_bytes()
-        controller_inputs = VELOCITIES
-    elif controller is not None:
-        from ..cosim.export import export_controller
-
-        with tempfile.TemporaryDirectory(prefix="fmu_carbody_ssp_") as tmp:
-            exported = export_controller(controller, tmp, name=PYTHON_CONTROLLER)
-            fmus["controller"] = Path(exported).read_bytes()
-        sources["controller"] = f"{PYTHON_CONTROLLER}.fmu"
-        controller_inputs = _fmu_inputs(fmus["controller"])
+    component = _controller_fmu(choice, cache_root)
+    if component is not None:
+        fmus["controller"], sources["controller"], controller_inputs = component
     what = "measured profile" if profile is not None else f"{track} track, seed {seed}"
-    if linear is not None:
-        law = linear.description.split(";")[0]
-    elif controller is None:
-        law = "passive"
-    elif native:
-        law = f"skyhook c = {controller.gain:g} N s/m, F_max = {controller.force_limit:g} N"
-    else:
-        law = f"Python controller {controller!r}"
     run = {
         "duration_s": float(duration_s),
         "step_s": float(step_s),
         "description": (
-            f"fmu_carbody active suspension: {what} at {float(speed_kmh):g} km/h, {law}; "
-            f"{float(duration_s):g} s at {float(step_s):g} s"
+            f"fmu_carbody active suspension: {what} at {float(speed_kmh):g} km/h, "
+            f"{_law_text(choice)}; {float(duration_s):g} s at {float(step_s):g} s"
         ),
     }
     target = Path(out)
