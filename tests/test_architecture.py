@@ -225,13 +225,6 @@ def test_no_private_names_are_imported_across_modules():
 #: Longest function body [lines, docstring excluded] (docs/develop.md, conventions): longer
 #: ones are split into named phases around a small plan or state object.
 MAX_FUNCTION_LINES = 80
-#: Functions still to be split (issue 19 §2), each in work on another branch. This list may
-#: only shrink: a function added here, or one over the limit that is not here, fails.
-LONG_FUNCTIONS_TO_SPLIT = {
-    "system/ssp.py::read_ssp",
-    "system/ssp.py::write_ssp",
-    "system/container.py::build_container_fmu",
-}
 
 
 def _body_lines(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
@@ -259,10 +252,7 @@ def _long_functions() -> dict[str, int]:
 
 
 def test_no_function_is_longer_than_80_lines():
-    """Every function body (docstring excluded) is at most 80 lines, but those of
-    :data:`LONG_FUNCTIONS_TO_SPLIT`, which must each still be long (else remove it there)."""
+    """Every function body (docstring excluded) is at most 80 lines."""
     found = _long_functions()
-    new = {k: v for k, v in found.items() if k not in LONG_FUNCTIONS_TO_SPLIT}
-    assert not new, "split into named phases: " + ", ".join(f"{k} ({v})" for k, v in new.items())
-    done = LONG_FUNCTIONS_TO_SPLIT - set(found)
-    assert not done, f"now short, remove from LONG_FUNCTIONS_TO_SPLIT: {', '.join(sorted(done))}"
+    long = ", ".join(f"{k} ({v})" for k, v in found.items())
+    assert not found, f"split into named phases: {long}"
