@@ -5,6 +5,8 @@ each signal's largest value; the loop is chosen by the package's FMUs and record
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -107,30 +109,49 @@ def test_the_package_loop_is_chosen_by_its_fmus_and_the_coupling(system_package,
         system_loop("native", python_package, python_info)
 
 
-def _with_track_binary(package, dest, binary: bytes | None):
-    """``package`` with its track FMU's binary for this platform replaced (None: removed)."""
+def _with_track_entries(package, dest, entries: dict[str, bytes | None]):
+    """``package`` with these entries of its track FMU replaced or added (None: removed)."""
     import io
     import zipfile
 
-    import fmpy
-
-    entry, name = (
-        "resources/TrackIrregularity.fmu",
-        f"binaries/{fmpy.platform}/TrackIrregularity.so",
-    )
+    track = "resources/TrackIrregularity.fmu"
     with zipfile.ZipFile(package) as zf:
         inner = io.BytesIO()
-        with zipfile.ZipFile(io.BytesIO(zf.read(entry))) as src, zipfile.ZipFile(inner, "w") as out:
+        with zipfile.ZipFile(io.BytesIO(zf.read(track))) as src, zipfile.ZipFile(inner, "w") as out:
             for item in src.infolist():
-                if item.filename != name:
-                    out.writestr(item, src.read(item.filename))
-                elif binary is not None:
-                    out.writestr(item, binary)
+                data = entries.get(item.filename, src.read(item.filename))
+                if data is not None:
+                    out.writestr(item, data)
+            for name, data in entries.items():
+                if name not in src.namelist() and data is not None:
+                    out.writestr(name, data)
         with zipfile.ZipFile(dest, "w") as out:
             for item in zf.infolist():
-                data = inner.getvalue() if item.filename == entry else zf.read(item.filename)
+                data = inner.getvalue() if item.filename == track else zf.read(item.filename)
                 out.writestr(item, data)
     return dest
+
+
+def _with_track_binary(package, dest, binary: bytes | None):
+    """``package`` with its track FMU's binary for this platform replaced (None: removed)."""
+    import fmpy
+
+    name = f"binaries/{fmpy.platform}/TrackIrregularity.so"
+    return _with_track_entries(package, dest, {name: binary})
+
+
+def test_a_package_fmu_resource_outside_its_resources_folder_is_refused(system_package, tmp_path):
+    """A package is user input: a track FMU entry ``resources/../../x`` (or an absolute path
+    under resources/) must not be written outside the extraction folder (a zip slip). It is
+    refused naming the entry, nothing lands outside, and the process goes on."""
+    from fmu_carbody.system.native import run_native_system
+
+    for k, evil in enumerate(("resources/../../escaped.txt", "resources//tmp/escaped.txt")):
+        bad = _with_track_entries(system_package, tmp_path / f"Evil{k}.ssp", {evil: b"owned"})
+        with pytest.raises(ValueError, match=r"\(track\): entry .*escaped\.txt.* outside"):
+            run_native_system(bad)
+    assert not list(tmp_path.glob("**/escaped.txt")) and not os.path.exists("/tmp/escaped.txt")
+    assert simulate_system(system_package).loop == "native"
 
 
 @pytest.mark.slow

@@ -70,13 +70,25 @@ class _Component:
             self.binary.write_bytes(fmu.read(entry))
             for entry in fmu.namelist():
                 if entry.startswith("resources/") and not entry.endswith("/"):
-                    target = self.resources / entry[len("resources/") :]
+                    target = self._inside_resources(entry)
                     target.parent.mkdir(parents=True, exist_ok=True)
                     target.write_bytes(fmu.read(entry))
         self.name = name
         self.vrs = {v.name: v.valueReference for v in self.md.modelVariables}
         entry = info.bindings.get(name)
         self.values = ssv_values(zf.read(entry), entry) if entry else {}
+
+    def _inside_resources(self, entry: str) -> Path:
+        """Where resource ``entry`` is extracted; an entry naming a place outside the
+        resources folder (``..``, an absolute path) is refused: a package is user input."""
+        root = self.resources.resolve()
+        target = (root / entry[len("resources/") :]).resolve()
+        if not target.is_relative_to(root) or target == root:
+            raise ValueError(
+                f"{self.label}: entry {entry!r} names a file outside the FMU's resources/ "
+                "folder; refused (nothing extracted there)"
+            )
+        return target
 
     def open(self, stack: contextlib.ExitStack, stop: float):
         """Instantiate it in the native loop and set its SSV parameter values."""
