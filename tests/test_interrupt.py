@@ -67,17 +67,6 @@ def test_a_programs_own_handler_is_left_alone(default_sigint):
         signal.signal(signal.SIGINT, previous)
 
 
-def _read_until(stream, marker, timeout=120.0):
-    seen = b""
-    end = time.monotonic() + timeout
-    while marker not in seen and time.monotonic() < end:
-        chunk = stream.read1(4096)
-        if not chunk:  # the child ended
-            break
-        seen += chunk
-    return seen
-
-
 @pytest.mark.slow
 def test_ctrl_c_during_simulate_is_a_clean_interruption(both_fmus, tmp_path):
     # Three runs (with the pythonfmu FMU about half of unprotected interrupts end as fmi2Fatal,
@@ -95,7 +84,8 @@ def test_ctrl_c_during_simulate_is_a_clean_interruption(both_fmus, tmp_path):
     try:
         errs = []
         for proc, _ in runs:
-            errs.append(_read_until(proc.stderr, b"step/s"))  # the bar: the loop has started
+            # The bar: the loop has started.
+            errs.append(interrupts.read_until(proc.stderr, b"step/s"))
             time.sleep(0.3)
             proc.send_signal(signal.SIGINT)
         for (proc, out), err in zip(runs, errs, strict=True):

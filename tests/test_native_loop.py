@@ -254,27 +254,13 @@ def test_ctrl_c_stops_the_native_loop_between_blocks(native_fmu2, monkeypatch):
 
 @pytest.mark.slow
 def test_ctrl_c_during_a_native_cli_run_leaves_no_files(native_fmu2, tmp_path):
-    import subprocess
     import sys
 
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "fmu_carbody.cli", "simulate", "--duration", "600"]
     cmd += ["--fmu", str(native_fmu2), "--out", str(out), "--progress"]
-    proc = interrupts.popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    try:
-        seen = b""
-        while b"step" not in seen:  # the bar's first frame: the loop has started
-            chunk = proc.stderr.read1(4096)
-            assert chunk, seen.decode(errors="replace")
-            seen += chunk
-        proc.send_signal(signal.SIGINT)
-        stdout, rest = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    err = (seen + rest).decode(errors="replace")
-    assert proc.returncode == 130, err[-3000:]
+    status, stdout, err = interrupts.interrupted_run(cmd, timeout=120, cwd=tmp_path)
+    assert status == 130, err[-3000:]
     assert err.rstrip().endswith("fmu-carbody simulate: interrupted"), err[-3000:]
     assert b"Results saved" not in stdout and not out.exists()
     shutil.rmtree(tmp_path, ignore_errors=True)

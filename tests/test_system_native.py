@@ -183,9 +183,6 @@ def test_a_package_fmu_without_fmi_functions_is_named_by_entry_and_component(
 def test_ctrl_c_during_a_native_package_run_leaves_no_files(fmu_cache, fmu_env, tmp_path):
     """`simulate --system` of a 1200 s package, SIGINT once the native loop's progress bar is
     up: exit 130 before the run returns (no `Loop:` line), no output folder."""
-    import os
-    import signal
-    import subprocess
     import sys
 
     from . import interrupts
@@ -195,23 +192,8 @@ def test_ctrl_c_during_a_native_package_run_leaves_no_files(fmu_cache, fmu_env, 
     cmd = [sys.executable, "-m", "fmu_carbody.cli", "simulate", "--system", str(package)]
     cmd += ["--out", str(out), "--progress"]
     env = {**os.environ, **fmu_env}
-    proc = interrupts.popen(
-        cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
-    try:
-        seen = b""
-        while b"step" not in seen:  # the bar's first frame: the loop has started
-            chunk = proc.stderr.read1(4096)
-            assert chunk, seen.decode(errors="replace")
-            seen += chunk
-        proc.send_signal(signal.SIGINT)
-        stdout, rest = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    err = (seen + rest).decode(errors="replace")
-    assert proc.returncode == 130, err[-3000:]
+    status, stdout, err = interrupts.interrupted_run(cmd, cwd=tmp_path, env=env)
+    assert status == 130, err[-3000:]
     assert err.rstrip().endswith("fmu-carbody simulate: interrupted"), err[-3000:]
     assert b"Loop:" not in stdout and b"Results saved" not in stdout
     assert not out.exists()
